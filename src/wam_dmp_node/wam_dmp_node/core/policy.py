@@ -1,0 +1,212 @@
+"""Episodic policy search over DMP weights: REPS and WMLPS (SPEC 5).
+
+Rollout weights come from `reps_weights` (thesis (6), `REPS` script) or
+`wmlps_weights` (thesis (1)–(2), `policy` script); `GaussianPolicy.update`
+turns them into the weighted mean and covariance of SPEC 5.1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import logsumexp, softmax
+
+
+@dataclass(frozen=True)
+class UpdateInfo:
+    """Per-update report (SPEC 5.1, 5.3): temperature, KL of the weights, ESS, rejections."""
+
+    eta: float
+    kl: float
+    ess: float
+    eta_at_bound: bool
+    num_valid: int
+    rejected: list[tuple[int, str]] = field(default_factory=list)
+
+
+def _split_rewards(rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[tuple[int, str]]]:
+    """Validate the reward vector; NaN/inf rollouts are rejected with a reason (SPEC 5.3)."""
+    r = np.asarray(rewards, dtype=float)
+    if r.ndim != 1 or r.size == 0:
+        raise ValueError(f"rewards must be a non-empty 1-D array, got shape {r.shape}")
+    valid = np.isfinite(r)
+    rejected = [(int(k), f"reward is {float(r[k])}") for k in np.flatnonzero(~valid)]
+    return r, valid, rejected
+
+
+def _weight_stats(valid_weights: np.ndarray) -> tuple[float, float]:
+    """Discrete KL Σ p log(N p) against the uniform over the N valid rollouts, and ESS = 1/Σp²."""
+    positive = valid_weights[valid_weights > 0.0]
+    p = positive / positive.sum()
+    return float(np.sum(p * np.log(valid_weights.size * p))), float(1.0 / np.sum(p**2))
+
+
+def reps_dual(eta: float, normalized_rewards: np.ndarray, epsilon: float) -> tuple[float, float]:
+    """g(η) of thesis (6) in log-sum-exp form and its derivative g'(η) = ε − KL(p_η ‖ uniform)."""
+    a = normalized_rewards - normalized_rewards.max()
+    n = a.size
+    lse = logsumexp(a / eta) - np.log(n)
+    g = epsilon * eta + eta * lse + normalized_rewards.max()
+    p = softmax(a / eta)
+    return float(g), float(epsilon + lse - np.dot(p, a) / eta)
+
+
+def reps_weights(
+    rewards: np.ndarray,
+    epsilon: float = 0.5,
+    eta_bounds: tuple[float, float] = (5e-4, 100.0),
+) -> tuple[np.ndarray, UpdateInfo]:
+    """REPS rollout weights d_k = exp((R'_k − max R')/η*) (SPEC 5.1, thesis (6)).
+
+    Rewards are rescaled to [0, 1]; η* minimizes the convex dual g on
+    `eta_bounds`. Since g'(η) = ε − KL(p_η ‖ uniform) is increasing, η* is the
+    bracketed root of g' (Brent), or the bound where g' does not change sign.
+    Rejected (non-finite) rollouts get weight 0; identical rewards give
+    uniform weights with η reported at the upper bound.
+    """
+    if not np.isfinite(epsilon) or epsilon <= 0.0:
+        raise ValueError(f"epsilon must be positive, got {epsilon}")
+    lo, hi = float(eta_bounds[0]), float(eta_bounds[1])
+    if not (0.0 < lo < hi < np.inf):
+        raise ValueError(f"eta_bounds must satisfy 0 < lo < hi < inf, got {eta_bounds}")
+    r, valid, rejected = _split_rewards(rewards)
+    weights = np.zeros(r.size)
+    num_valid = int(valid.sum())
+    if num_valid == 0:
+        return weights, UpdateInfo(float("nan"), 0.0, 0.0, False, 0, rejected)
+    rv = r[valid]
+    spread = rv.max() - rv.min()
+    if spread <= 0.0:
+        weights[valid] = 1.0
+        return weights, UpdateInfo(hi, 0.0, float(num_valid), False, num_valid, rejected)
+    rn = (rv - rv.min()) / spread
+    slope = lambda eta: reps_dual(eta, rn, epsilon)[1]  # noqa: E731
+    if slope(lo) >= 0.0:
+        eta = lo
+    elif slope(hi) <= 0.0:
+        eta = hi
+    else:
+        eta = brentq(slope, lo, hi, xtol=1e-14, rtol=1e-12, maxiter=200)
+    weights[valid] = np.exp((rn - rn.max()) / eta)
+    kl, ess = _weight_stats(weights[valid])
+    return weights, UpdateInfo(float(eta), kl, ess, eta in (lo, hi), num_valid, rejected)
+
+
+def wmlps_weights(rewards: np.ndarray, beta: float = 1.0) -> tuple[np.ndarray, UpdateInfo]:
+    """WMLPS weights d_k = exp(β(R_k − max R)) (SPEC 5.2; β = 1 is the thesis's exp(R_k))."""
+    if not np.isfinite(beta) or beta <= 0.0:
+        raise ValueError(f"beta must be positive, got {beta}")
+    r, valid, rejected = _split_rewards(rewards)
+    weights = np.zeros(r.size)
+    num_valid = int(valid.sum())
+    if num_valid == 0:
+        return weights, UpdateInfo(1.0 / beta, 0.0, 0.0, False, 0, rejected)
+    weights[valid] = np.exp(beta * (r[valid] - r[valid].max()))
+    kl, ess = _weight_stats(weights[valid])
+    return weights, UpdateInfo(1.0 / beta, kl, ess, False, num_valid, rejected)
+
+
+def repair_spd(cov: np.ndarray, min_eigenvalue: float) -> np.ndarray:
+    """Symmetrize and floor the eigenvalues at min_eigenvalue (SPEC 5.1)."""
+    sym = 0.5 * (cov + cov.T)
+    vals, vecs = np.linalg.eigh(sym)
+    if vals.min() >= min_eigenvalue:
+        return sym
+    return (vecs * np.maximum(vals, min_eigenvalue)) @ vecs.T
+
+
+def weighted_gaussian(
+    samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8
+) -> tuple[np.ndarray, np.ndarray]:
+    """μ = Σ d_k θ_k / Σ d_k, Σ = Σ d_k (θ_k − μ)(θ_k − μ)ᵀ / Z, Z = ((Σd)² − Σd²)/Σd (SPEC 5.1).
+
+    Needs at least two rollouts with positive weight (otherwise Z = 0).
+    """
+    x = np.asarray(samples, dtype=float)
+    d = np.asarray(weights, dtype=float)
+    if x.ndim != 2 or d.shape != (x.shape[0],):
+        raise ValueError(f"samples (K, n) and weights (K,) mismatch: {x.shape}, {d.shape}")
+    if not np.all(np.isfinite(d)) or np.any(d < 0.0):
+        raise ValueError("weights must be finite and non-negative")
+    if not (min_eigenvalue > 0.0):
+        raise ValueError(f"min_eigenvalue must be positive, got {min_eigenvalue}")
+    keep = d > 0.0
+    if keep.sum() < 2:
+        raise ValueError(f"need at least 2 rollouts with positive weight, got {int(keep.sum())}")
+    x, d = x[keep], d[keep]
+    if not np.all(np.isfinite(x)):
+        raise ValueError("samples with positive weight must be finite")
+    # Rescaling by the max weight keeps the sums O(1) without changing μ or Σ.
+    d = d / d.max()
+    total = d.sum()
+    mean = d @ x / total
+    centered = x - mean
+    z = (total**2 - np.sum(d**2)) / total
+    cov = (centered.T * d) @ centered / z
+    return mean, repair_spd(cov, min_eigenvalue)
+
+
+@dataclass(frozen=True, eq=False)
+class GaussianPolicy:
+    """θ ~ N(mean, cov) over DMP (or latent) weights (SPEC 5)."""
+
+    mean: np.ndarray
+    cov: np.ndarray
+    _factor: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        mean = np.asarray(self.mean, dtype=float)
+        cov = np.asarray(self.cov, dtype=float)
+        if mean.ndim != 1 or cov.shape != (mean.size, mean.size):
+            raise ValueError(f"mean (n,) and cov (n, n) mismatch: {mean.shape}, {cov.shape}")
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+            raise ValueError("mean and cov must be finite")
+        if not np.allclose(cov, cov.T, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(cov).max())):
+            raise ValueError("cov must be symmetric")
+        cov = 0.5 * (cov + cov.T)
+        vals, vecs = np.linalg.eigh(cov)
+        if vals.min() <= 0.0:
+            raise ValueError(f"cov must be positive definite (min eigenvalue {vals.min():.3g})")
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "cov", cov)
+        # Eigen-factor rather than Cholesky: robust for badly conditioned but SPD cov.
+        object.__setattr__(self, "_factor", vecs * np.sqrt(vals))
+
+    @classmethod
+    def isotropic(cls, mean: np.ndarray, variance: float) -> "GaussianPolicy":
+        """N(μ0, σ0² I) (SPEC 5: σ0² = 5000 full weights, 1000 latent in the thesis)."""
+        mean = np.asarray(mean, dtype=float)
+        if not np.isfinite(variance) or variance <= 0.0:
+            raise ValueError(f"variance must be positive, got {variance}")
+        return cls(mean, variance * np.eye(mean.size))
+
+    @property
+    def dim(self) -> int:
+        """n, the number of parameters."""
+        return int(self.mean.size)
+
+    def sample(self, rng: np.random.Generator, num_samples: int) -> np.ndarray:
+        """Draw (K, n) samples."""
+        if int(num_samples) != num_samples or num_samples < 1:
+            raise ValueError(f"num_samples must be a positive integer, got {num_samples}")
+        z = rng.standard_normal((int(num_samples), self.dim))
+        return self.mean + z @ self._factor.T
+
+    def update(
+        self, samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8
+    ) -> "GaussianPolicy":
+        """Weighted ML update (SPEC 5.1); unchanged if < 2 rollouts carry weight (SPEC 5.3)."""
+        x = np.asarray(samples, dtype=float)
+        d = np.asarray(weights, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.dim or d.shape != (x.shape[0],):
+            raise ValueError(f"samples must be (K, {self.dim}) with weights (K,), got {x.shape}, {d.shape}")
+        if not np.all(np.isfinite(d)) or np.any(d < 0.0):
+            raise ValueError("weights must be finite and non-negative")
+        # A rollout whose parameters are non-finite cannot be averaged in (SPEC 5.3).
+        usable = (d > 0.0) & np.all(np.isfinite(x), axis=1)
+        if usable.sum() < 2:
+            return self
+        mean, cov = weighted_gaussian(x[usable], d[usable], min_eigenvalue)
+        return GaussianPolicy(mean, cov)
