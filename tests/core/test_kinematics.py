@@ -200,3 +200,16 @@ def test_constants_shapes_and_cell_bases():
     # The symmetry plane bisects the two base origins.
     n, offset = cell.symmetry_plane
     assert n @ T[:3, 3] - offset == pytest.approx(offset)
+
+
+def test_ik_path_reports_an_unreachable_sample_and_can_stop_there():
+    q_demo = np.array([1.0, 0.7, 0.2, 1.6, 0.1, 0.5, 0.0]) + np.linspace(0, 0.3, 20)[:, None]
+    targets = kin.flange_positions(q_demo)
+    targets[10] = [2.0, 0.0, 0.5]  # beyond the ~1 m reach
+    q_full, ok_full, err_full = kin.ik_path(targets, q_demo[0], q_rest=q_demo)
+    q_stop, ok_stop, err_stop = kin.ik_path(targets, q_demo[0], q_rest=q_demo, stop_on_failure=True)
+    assert not ok_full and not ok_stop
+    assert err_full > 0.5 and err_stop == pytest.approx(err_full)
+    np.testing.assert_allclose(q_stop[:11], q_full[:11], atol=1e-12)
+    np.testing.assert_array_equal(q_stop[11:], np.broadcast_to(q_stop[10], (9, 7)))
+    assert np.all(kin.within_limits(q_full))

@@ -287,6 +287,7 @@ def ik_path(
     max_iters: int = 200,
     damping: float = 0.05,
     null_gain: float = 0.1,
+    stop_on_failure: bool = False,
 ) -> tuple[np.ndarray, bool | np.ndarray, float | np.ndarray]:
     """IK along a Cartesian path, each step warm-started from the previous one (SPEC 7.3).
 
@@ -294,7 +295,10 @@ def ik_path(
     ``q_rest`` None, (7,), (Nt, 7) or (..., Nt, 7): the null-space posture
     pulled toward at each step (at least one null-space step is taken per
     sample so the posture tracks it). Returns q (..., Nt, 7), success (all
-    samples within tol) and the max position error (m).
+    samples within tol) and the max position error (m). With
+    ``stop_on_failure`` a path is abandoned at its first missed sample (its
+    later joints repeat the last solution and its error is that miss), which
+    saves the iterations of rollouts that are invalid anyway.
     """
     targets = _check_targets(targets)
     if targets.ndim < 2 or targets.shape[-2] < 1:
@@ -311,12 +315,15 @@ def ik_path(
     base = _as_base(base)
     flat = targets.reshape(B, Nt, 3)
     out = np.empty((B, Nt, 7))
-    errs = np.empty((B, Nt))
+    errs = np.zeros((B, Nt))
+    alive = np.arange(B)
     for t in range(Nt):
-        q, errs[:, t] = _ik_batch(
-            flat[:, t], q, None if rest is None else rest[:, t], base, tol, max_iters, damping, null_gain, 1
+        q[alive], errs[alive, t] = _ik_batch(
+            flat[alive, t], q[alive], None if rest is None else rest[alive, t], base, tol, max_iters, damping, null_gain, 1
         )
         out[:, t] = q
+        if stop_on_failure:
+            alive = alive[errs[alive, t] < tol]
     max_err = errs.max(axis=-1).reshape(batch)
     ok = max_err < tol
     out = out.reshape(batch + (Nt, 7))
