@@ -1,0 +1,24 @@
+# Two commands matter: `make demo` (the main job, on the simulated cell) and `make test`.
+SHELL := /bin/bash
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+ENV := source $(ROOT)/scripts/env.sh
+
+.PHONY: setup build test demo bench clean
+
+setup:
+	@bash scripts/setup.sh
+
+build:
+	@bash scripts/build.sh
+
+test: setup
+	@$(ENV) && bash scripts/run_tests.sh $(PYTEST_ARGS)
+
+demo: setup
+	@$(ENV) && python -m wam_bringup.demo --out $(ROOT)/results
+
+bench: setup
+	@$(ENV) && python benchmarks/run_all.py
+
+clean:
+	rm -rf ros_ws/build ros_ws/install ros_ws/log

@@ -1,0 +1,51 @@
+"""Suite-wide setup: DDS isolated per run, ROS-free imports from src/, shared fixtures."""
+import os
+import pathlib
+import random
+import sys
+
+import pytest
+
+# DDS isolation must be in the environment before rclpy (or any child process) starts.
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('MPLBACKEND', 'Agg')
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+# The core modules import without ROS: make them importable from a plain checkout too.
+for package in ('wam_dmp_node', 'wam_sim_bridge', 'wam_bringup'):
+    source = str(ROOT / 'src' / package)
+    if source not in sys.path:
+        sys.path.append(source)
+
+from ros_harness import ProcessGroup  # noqa: E402
+
+
+@pytest.fixture
+def processes(tmp_path):
+    """Start executables as processes; all of them are stopped when the test ends."""
+    group = ProcessGroup(tmp_path)
+    try:
+        yield group
+    finally:
+        group.stop_all()
+
+
+@pytest.fixture
+def ros_node():
+    """An rclpy node in its own context, with an executor for spinning."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f'test_client_{os.getpid()}', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    node.executor_for_test = executor
+    try:
+        yield node
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
