@@ -238,3 +238,26 @@ def test_bad_input_raises():
         sym.FollowerMap(sym.Variety("point", np.eye(3), np.zeros(3)), kin.Cell(), np.zeros((10, 6)))
     with pytest.raises(ValueError):
         sym.choose_variety({})
+
+
+@pytest.mark.parametrize("kind", ["plane", "line"])
+def test_fit_uses_an_analytic_jacobian_matching_finite_differences(kind, monkeypatch):
+    rng = np.random.default_rng(11)
+    p1 = _random_path(rng, 40)
+    p2 = _random_path(rng, 40)
+    calls = []
+    real = sym.least_squares
+
+    def checked(fun, x0, jac, **kwargs):
+        assert callable(jac)
+        for x in (x0, x0 + rng.normal(0, 0.1, x0.shape)):
+            eps = 1e-6
+            fd = np.stack([(fun(x + eps * e) - fun(x - eps * e)) / (2 * eps) for e in np.eye(x.size)], axis=-1)
+            np.testing.assert_allclose(jac(x), fd, atol=1e-7)
+        calls.append(x0.size)
+        return real(fun, x0, jac=jac, **kwargs)
+
+    monkeypatch.setattr(sym, "least_squares", checked)
+    sym.fit_variety(p1, p2, kind)
+    # Minimal parametrizations: unit normal + offset (3), point + unit direction (4).
+    assert calls and set(calls) == {3 if kind == "plane" else 4}

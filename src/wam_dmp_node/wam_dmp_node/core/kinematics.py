@@ -318,8 +318,9 @@ def ik_path(
     errs = np.zeros((B, Nt))
     alive = np.arange(B)
     for t in range(Nt):
+        rest_t = None if rest is None else rest[alive, t]
         q[alive], errs[alive, t] = _ik_batch(
-            flat[alive, t], q[alive], None if rest is None else rest[alive, t], base, tol, max_iters, damping, null_gain, 1
+            flat[alive, t], q[alive], rest_t, base, tol, max_iters, damping, null_gain, 1
         )
         out[:, t] = q
         if stop_on_failure:
