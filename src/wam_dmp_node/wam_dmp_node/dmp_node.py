@@ -1,17 +1,85 @@
-"""The `dmp` node: DMP weight vectors to joint trajectories and back."""
+"""The `dmp` node: DMP parameter sets to joint trajectories, demonstrations to parameter sets.
+
+Services (SPEC 9.2):
+  /dmp/generate_trajectory  wam_learning_msgs/srv/GenerateTrajectory
+  /dmp/fit_demonstration    wam_learning_msgs/srv/FitDemonstration
+"""
 import sys
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
+from wam_dmp_node.conversions import (demonstration_from_trajectory, parameters_from_msg,
+                                      parameters_to_msg, rollout_to_msg)
+from wam_dmp_node.core.demonstration import Demonstration, from_positions, resample
+from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters
 from wam_dmp_node.node_main import run_node
+from wam_learning_msgs.srv import FitDemonstration, GenerateTrajectory
 
 
 class DmpNode(Node):
-    """DMP weight vectors to joint trajectories and back."""
+    """Thin wrapper of core.parameters and core.dmp behind two services."""
 
     def __init__(self) -> None:
         super().__init__('dmp')
-        self.get_logger().info('dmp node started')
+        self.default_dt = self.declare_parameter(
+            'default_dt', 0.01, ParameterDescriptor(
+                description='resampling period (s) of demonstrations when a request gives dt = 0')).value
+        self.create_service(GenerateTrajectory, '~/generate_trajectory', self.generate_trajectory)
+        self.create_service(FitDemonstration, '~/fit_demonstration', self.fit_demonstration)
+        self.get_logger().info('dmp node ready: ~/generate_trajectory, ~/fit_demonstration')
+
+    def generate_trajectory(self, request: GenerateTrajectory.Request,
+                            response: GenerateTrajectory.Response) -> GenerateTrajectory.Response:
+        if not request.parameters:
+            return self._refuse(response, 'no parameter sets given')
+        trajectories = []
+        for index, msg in enumerate(request.parameters):
+            try:
+                params = parameters_from_msg(msg)
+                trajectories.append(rollout_to_msg(params.joint_names, params.dt, params.integrate()))
+            except (ValueError, ArithmeticError) as error:
+                return self._refuse(response, f'parameter set {index}: {error}')
+        response.success = True
+        response.trajectories = trajectories
+        response.message = f'{len(trajectories)} trajectories of {len(trajectories[0].points)} points'
+        return response
+
+    def fit_demonstration(self, request: FitDemonstration.Request,
+                          response: FitDemonstration.Response) -> FitDemonstration.Response:
+        try:
+            config = config_with_defaults(request.num_basis, request.regularization, request.alpha_z,
+                                          request.beta_z, request.alpha_x)
+            dt = request.dt or self.default_dt
+            if dt <= 0.0:
+                raise ValueError(f'dt must be positive, got {dt}')
+            demo = self._demonstration(request)
+            if not demo.is_uniform or abs(demo.dt - dt) > 1e-9:
+                demo = resample(demo, dt)
+            params, rms = fit_parameters(demo, config)
+        except (ValueError, OSError, KeyError, ArithmeticError) as error:
+            return self._refuse(response, str(error))
+        response.success = True
+        response.parameters = parameters_to_msg(params)
+        response.rms_error = rms
+        response.message = (f'fitted {len(params.joint_names)} joints x {config.num_basis} basis over '
+                            f'{demo.num_steps} samples; refit RMS {rms:.4g} rad')
+        return response
+
+    def _demonstration(self, request: FitDemonstration.Request) -> Demonstration:
+        if not request.mcap_file:
+            return demonstration_from_trajectory(request.demonstration)
+        if not request.topic:
+            raise ValueError('mcap_file given without a topic')
+        from wam_dmp_node.core.mcap_io import load_joint_state_demo
+        t, positions, _velocities, _efforts, names = load_joint_state_demo(request.mcap_file, request.topic)
+        return from_positions(t - t[0], positions, names)
+
+    def _refuse(self, response, message: str):
+        self.get_logger().warning(f'request refused: {message}')
+        response.success = False
+        response.message = message
+        return response
 
 
 def main(args=None) -> int:

@@ -1,0 +1,110 @@
+"""Messages to core types and back: the only place where both worlds meet."""
+from __future__ import annotations
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from wam_dmp_node.core.demonstration import Demonstration, from_positions
+from wam_dmp_node.core.dmp import DmpConfig, Rollouts
+from wam_dmp_node.core.parameters import DmpParameterSet
+from wam_learning_msgs.msg import DmpParameters
+
+
+def duration_msg(seconds: float) -> Duration:
+    nanoseconds = int(round(seconds * 1e9))
+    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def duration_seconds(duration: Duration) -> float:
+    return duration.sec + duration.nanosec * 1e-9
+
+
+def parameters_from_msg(msg: DmpParameters) -> DmpParameterSet:
+    """DmpParameters -> DmpParameterSet; ValueError names what is wrong."""
+    config = DmpConfig(num_basis=int(msg.num_basis), alpha_z=float(msg.alpha_z),
+                       beta_z=float(msg.beta_z), alpha_x=float(msg.alpha_x),
+                       amplitude_scaling=bool(msg.amplitude_scaling))
+    d = len(msg.joint_names)
+    coordination = None
+    if msg.latent_dims:
+        values = np.asarray(msg.coordination_matrix, dtype=float)
+        if values.size != d * msg.latent_dims:
+            raise ValueError(f'coordination_matrix has {values.size} values, expected '
+                             f'{d} joints x {msg.latent_dims} latent dims')
+        coordination = values.reshape(d, msg.latent_dims)
+    elif len(msg.coordination_matrix):
+        raise ValueError('coordination_matrix given but latent_dims is 0')
+    return DmpParameterSet(joint_names=tuple(msg.joint_names), config=config, weights=msg.weights,
+                           start=msg.start, start_velocity=msg.start_velocity, goal=msg.goal,
+                           duration=msg.duration, dt=msg.dt, coordination=coordination)
+
+
+def parameters_to_msg(params: DmpParameterSet) -> DmpParameters:
+    msg = DmpParameters()
+    msg.joint_names = list(params.joint_names)
+    msg.num_basis = params.config.num_basis
+    msg.weights = params.weights.tolist()
+    if params.coordination is not None:
+        msg.latent_dims = params.coordination.shape[1]
+        msg.coordination_matrix = params.coordination.reshape(-1).tolist()
+    msg.start = params.start.tolist()
+    msg.start_velocity = params.start_velocity.tolist()
+    msg.goal = params.goal.tolist()
+    msg.duration = float(params.duration)
+    msg.dt = float(params.dt)
+    msg.alpha_z = params.config.alpha_z
+    msg.beta_z = params.config.beta_z
+    msg.alpha_x = params.config.alpha_x
+    msg.amplitude_scaling = params.config.amplitude_scaling
+    return msg
+
+
+def trajectory_to_msg(joint_names, dt: float, positions: np.ndarray, velocities: np.ndarray | None = None,
+                      accelerations: np.ndarray | None = None, start_time: float = 0.0) -> JointTrajectory:
+    """(Nt, d) arrays sampled every dt -> JointTrajectory with time_from_start = start_time + i·dt."""
+    msg = JointTrajectory()
+    msg.joint_names = list(joint_names)
+    for i in range(positions.shape[0]):
+        point = JointTrajectoryPoint()
+        point.positions = positions[i].tolist()
+        if velocities is not None:
+            point.velocities = velocities[i].tolist()
+        if accelerations is not None:
+            point.accelerations = accelerations[i].tolist()
+        point.time_from_start = duration_msg(start_time + i * dt)
+        msg.points.append(point)
+    return msg
+
+
+def rollout_to_msg(joint_names, dt: float, rollouts: Rollouts, index: int = 0) -> JointTrajectory:
+    return trajectory_to_msg(joint_names, dt, rollouts.positions[index], rollouts.velocities[index],
+                             rollouts.accelerations[index])
+
+
+def trajectory_arrays(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """JointTrajectory -> (t, positions, velocities or None, accelerations or None); ValueError if ragged."""
+    d = len(msg.joint_names)
+    if d == 0:
+        raise ValueError('trajectory has no joint names')
+    if not msg.points:
+        raise ValueError('trajectory has no points')
+    t = np.array([duration_seconds(p.time_from_start) for p in msg.points])
+    arrays = {}
+    for field in ('positions', 'velocities', 'accelerations'):
+        lengths = {len(getattr(p, field)) for p in msg.points}
+        if lengths == {0} and field != 'positions':
+            arrays[field] = None
+            continue
+        if lengths != {d}:
+            raise ValueError(f'every point needs {d} {field}, got lengths {sorted(lengths)}')
+        arrays[field] = np.array([getattr(p, field) for p in msg.points], dtype=float)
+    return t, arrays['positions'], arrays['velocities'], arrays['accelerations']
+
+
+def demonstration_from_trajectory(msg: JointTrajectory) -> Demonstration:
+    """A demonstration from a JointTrajectory; missing derivatives by spline (SPEC 4.1)."""
+    t, positions, velocities, accelerations = trajectory_arrays(msg)
+    if velocities is None or accelerations is None:
+        return from_positions(t, positions, msg.joint_names)
+    return Demonstration(t, positions, velocities, accelerations, tuple(msg.joint_names))
