@@ -69,7 +69,7 @@ def test_fit_reproduces_thesis_min_jerk_demo(capsys):
         rms[lam] = float(np.sqrt(np.mean((refit - demo.positions) ** 2)))
         assert model.fit_rms == pytest.approx(rms[lam], rel=1e-12)
     with capsys.disabled():
-        print(f"\nmin-jerk refit position RMS (rad): " + ", ".join(f"lambda={k}: {v:.4f}" for k, v in rms.items()))
+        print("\nmin-jerk refit position RMS (rad): " + ", ".join(f"lambda={k}: {v:.4f}" for k, v in rms.items()))
     assert rms[0.1] < 1e-2
     # Regularization trades fit for smaller weights (SPEC 4.3).
     assert rms[0.0] < rms[0.1] < rms[1.0]

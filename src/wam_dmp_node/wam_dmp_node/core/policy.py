@@ -82,7 +82,10 @@ def reps_weights(
         weights[valid] = 1.0
         return weights, UpdateInfo(hi, 0.0, float(num_valid), False, num_valid, rejected)
     rn = (rv - rv.min()) / spread
-    slope = lambda eta: reps_dual(eta, rn, epsilon)[1]  # noqa: E731
+
+    def slope(eta: float) -> float:
+        return reps_dual(eta, rn, epsilon)[1]
+
     if slope(lo) >= 0.0:
         eta = lo
     elif slope(hi) <= 0.0:
