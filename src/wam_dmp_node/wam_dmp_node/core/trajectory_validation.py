@@ -1,0 +1,159 @@
+"""Validation of joint trajectory commands before execution (SPEC 11).
+
+Shared by the sim bridge and the learner's robot backend. ROS-free: it works
+on the fields of a trajectory_msgs/JointTrajectory already unpacked into
+sequences. A command is rejected, with the reason, when its joint names are
+empty, unknown or not the arm's set; it has no points; time_from_start is not
+strictly increasing; an array has the wrong size; any value is NaN/inf; a
+position is outside the joint limits; a velocity is over the limit (given, or
+implied by consecutive positions); or the first point is too far from the
+measured pose (the caller must move to the start first). Checks follow the
+order of joint_trajectory_controller's ``validate_trajectory_msg`` and OWD's
+``AddTrajectory`` (reference/reliability.md 1.1, 3.3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from . import kinematics as kin
+
+# Relative slack on velocity limits: a spline through valid samples may
+# overshoot the sampled velocity by rounding, not by design.
+VELOCITY_TOLERANCE = 1e-6
+# Max |q_first - q_measured| per joint (rad); OWD's ``closeto`` uses 0.1-0.4.
+DEFAULT_START_TOLERANCE = 0.05
+
+
+class TrajectoryRejected(ValueError):
+    """A trajectory command failed validation; ``str(exc)`` is the reason."""
+
+
+@dataclass(frozen=True)
+class ValidTrajectory:
+    """A validated command with its columns in the expected joint order."""
+
+    times: np.ndarray  # (N,) seconds from start, strictly increasing, >= 0
+    positions: np.ndarray  # (N, d)
+    velocities: np.ndarray | None  # (N, d) or None
+    accelerations: np.ndarray | None  # (N, d) or None
+
+
+def _point_array(name: str, rows: Sequence[Sequence[float]], n_points: int, d: int, optional: bool) -> np.ndarray | None:
+    """(N, d) array of a per-point field; None when optional and empty in every point."""
+    sizes = [len(r) for r in rows]
+    if len(rows) != n_points:
+        raise TrajectoryRejected(f"{name}: {len(rows)} rows for {n_points} points")
+    if optional and all(s == 0 for s in sizes):
+        return None
+    for i, s in enumerate(sizes):
+        if s != d:
+            raise TrajectoryRejected(f"array sizes wrong: point {i} has {s} {name} for {d} joints")
+    arr = np.asarray(rows, dtype=float).reshape(n_points, d)
+    if not np.all(np.isfinite(arr)):
+        i, j = np.argwhere(~np.isfinite(arr))[0]
+        raise TrajectoryRejected(f"NaN/inf in {name} at point {i}, joint {j}")
+    return arr
+
+
+def validate_trajectory(
+    joint_names: Sequence[str],
+    times: Sequence[float],
+    positions: Sequence[Sequence[float]],
+    velocities: Sequence[Sequence[float]] | None,
+    accelerations: Sequence[Sequence[float]] | None,
+    measured_positions: np.ndarray | None,
+    expected_names: Sequence[str] = kin.JOINT_NAMES,
+    lower: np.ndarray = kin.JOINT_LOWER,
+    upper: np.ndarray = kin.JOINT_UPPER,
+    velocity_limits: np.ndarray = kin.VELOCITY_LIMITS,
+    start_tolerance: float = DEFAULT_START_TOLERANCE,
+) -> ValidTrajectory:
+    """Check a command (SPEC 11) and return it reordered to ``expected_names``.
+
+    ``times`` are the points' time_from_start in seconds; ``velocities`` and
+    ``accelerations`` are per-point lists, each all empty (absent) or all of
+    the joint count. ``measured_positions`` in ``expected_names`` order, or
+    None to skip the start check (a rollout that starts at its first point).
+    Raises TrajectoryRejected with the reason.
+    """
+    names = list(joint_names)
+    expected = list(expected_names)
+    d = len(expected)
+    if not names:
+        raise TrajectoryRejected("joint names empty")
+    unknown = [n for n in names if n not in expected]
+    if unknown:
+        raise TrajectoryRejected(f"unknown joint names {unknown}; expected {expected}")
+    if len(set(names)) != len(names) or len(names) != d:
+        raise TrajectoryRejected(f"joint names {names} are not the arm's set {expected}")
+    n = len(times)
+    if n == 0 or len(positions) == 0:
+        raise TrajectoryRejected("no points")
+    t = np.asarray(times, dtype=float)
+    if not np.all(np.isfinite(t)):
+        raise TrajectoryRejected("NaN/inf in time_from_start")
+    if t[0] < 0:
+        raise TrajectoryRejected(f"negative time_from_start {t[0]:.6g} s at point 0")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0)) + 1
+        raise TrajectoryRejected(
+            f"time_from_start not strictly increasing at point {i} ({t[i - 1]:.6g} s then {t[i]:.6g} s)"
+        )
+    order = [names.index(e) for e in expected]
+    q = _point_array("positions", positions, n, d, optional=False)[:, order]
+    v = None if velocities is None else _point_array("velocities", velocities, n, d, optional=True)
+    a = None if accelerations is None else _point_array("accelerations", accelerations, n, d, optional=True)
+    v = None if v is None else v[:, order]
+    a = None if a is None else a[:, order]
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    bad = (q < lower) | (q > upper)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise TrajectoryRejected(
+            f"position outside the joint limits: point {i} {expected[j]} = {q[i, j]:.6g} rad "
+            f"not in [{lower[j]:.6g}, {upper[j]:.6g}]"
+        )
+    vmax = np.asarray(velocity_limits, float) * (1.0 + VELOCITY_TOLERANCE)
+    if v is not None and np.any(np.abs(v) > vmax):
+        i, j = np.argwhere(np.abs(v) > vmax)[0]
+        raise TrajectoryRejected(
+            f"velocity over the limit: point {i} {expected[j]} = {v[i, j]:.6g} rad/s, limit {velocity_limits[j]:.6g}"
+        )
+    if n > 1:
+        implied = np.abs(np.diff(q, axis=0)) / steps[:, None]
+        if np.any(implied > vmax):
+            i, j = np.argwhere(implied > vmax)[0]
+            raise TrajectoryRejected(
+                f"velocity over the limit: {expected[j]} moves at {implied[i, j]:.6g} rad/s between points "
+                f"{i} and {i + 1}, limit {velocity_limits[j]:.6g}"
+            )
+    if measured_positions is not None:
+        measured = np.asarray(measured_positions, dtype=float)
+        gap = np.abs(q[0] - measured)
+        if np.any(gap > start_tolerance):
+            j = int(np.argmax(gap))
+            raise TrajectoryRejected(
+                f"first point too far from the measured pose: {expected[j]} differs by {gap[j]:.4g} rad "
+                f"(tolerance {start_tolerance:.4g}); move to the start first"
+            )
+        if t[0] > 0 and np.any(gap / t[0] > vmax):
+            j = int(np.argmax(gap / t[0] / vmax))
+            raise TrajectoryRejected(
+                f"velocity over the limit: reaching the first point moves {expected[j]} at "
+                f"{gap[j] / t[0]:.6g} rad/s, limit {velocity_limits[j]:.6g}"
+            )
+    return ValidTrajectory(t, q, v, a)
+
+
+def rejection_reason(*args, **kwargs) -> str:
+    """The reason :func:`validate_trajectory` would reject the command, or "" when it is valid."""
+    try:
+        validate_trajectory(*args, **kwargs)
+    except TrajectoryRejected as exc:
+        return str(exc)
+    return ""

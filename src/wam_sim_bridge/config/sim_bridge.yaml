@@ -1,0 +1,21 @@
+# Parameters of the sim_bridge node (SPEC 9.1, 9.2, 12). Installed to share/wam_sim_bridge/config.
+sim_bridge:
+  ros__parameters:
+    arms: [left, right]
+    namespaces: [/left/wam, /right/wam]
+    publish_rate: 500.0          # Hz: joint_states / pose per arm and the control loop (libbarrett 500 Hz)
+    physics_rate: 1000.0         # Hz: physics steps; publish_rate must divide it
+    status_rate: 50.0            # Hz: move_is_done
+    use_sim_clock: false         # true: publish /clock and stamp messages with sim time
+    gui: false                   # PyBullet GUI instead of DIRECT
+    cell_l1: 0.985               # right base in the world (= left base) frame, SPEC 3.2
+    cell_l2: 0.0
+    cell_l3: 0.0
+    cell_theta: 0.0
+    initial_positions: [0.0, -2.0, 0.0, 3.1, 0.0, 0.0, 0.0]   # 7 (both arms) or 14 values; home within limits
+    start_tolerance: 0.05        # rad: max first-point distance from the measured pose (SPEC 11)
+    home_speed_fraction: 0.5     # go_home peak joint speed as a fraction of the velocity limits
+    teacher_force_timeout: 0.1   # s a teacher_wrench message stays applied
+    teacher_max_force: 300.0     # N: teacher forces are clipped to this magnitude
+    rollout_worker_process: true # batch rollouts in a child process (keeps the live loop at rate)
+    rollout_timeout: 600.0       # s: an execute_rollouts batch taking longer fails
