@@ -1,17 +1,273 @@
-"""The `learner` node: learning episodes (REPS, coordination matrix, symmetry) started by a service call."""
+"""The `learner` node: learning episodes over the ROS graph (SPEC 9.2, 9.3, 11).
+
+Services: ~/start_episode (StartEpisode), ~/cancel_episode (CancelEpisode),
+~/get_status (GetEpisodeStatus). Topics: ~/progress (EpisodeProgress, every update),
+~/episode_result (EpisodeResult, latched: transient local, depth 1).
+
+An episode runs in its own thread, so the services answer while it learns. The
+learning itself is core.episode.Episode; this node adds the backend that executes
+rollouts, the episode folder (core.episode_files) and the messages.
+"""
+from __future__ import annotations
+
 import sys
+import threading
+import traceback
+from pathlib import Path
 
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from wam_dmp_node.backends import BackendError, RobotBackend, SimBackend
+from wam_dmp_node.conversions import parameters_to_msg
+from wam_dmp_node.core.demo_sources import load_demonstrations
+from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
+from wam_dmp_node.core.episode_files import (EpisodeFolder, learned_parameters, new_episode_id,
+                                             resume)
+from wam_dmp_node.core.tasks import get_task
 from wam_dmp_node.node_main import run_node
+from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
+from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
+
+BACKENDS = ('kinematic', 'sim', 'robot')
+ARMS = ('left', 'right')
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class _Running:
+    """The episode in progress and what its thread needs."""
+
+    def __init__(self, episode_id: str, episode: Episode, folder: EpisodeFolder, backend_name: str) -> None:
+        self.episode_id, self.episode, self.folder, self.backend_name = episode_id, episode, folder, backend_name
+        self.cancel = threading.Event()
+        self.thread: threading.Thread | None = None
 
 
 class LearnerNode(Node):
-    """learning episodes (REPS, coordination matrix, symmetry) started by a service call."""
+    """REPS/WMLPS episodes with coordination-matrix and symmetry reduction on a chosen backend."""
 
     def __init__(self) -> None:
         super().__init__('learner')
-        self.get_logger().info('learner node started')
+        p = self._declare
+        self.output_dir = Path(p('output_dir', 'episodes', 'folder that receives one subfolder per episode'))
+        self.sim_service = p('sim_service', '/sim_bridge/execute_rollouts', 'fast rollout service (sim backend)')
+        self.execute_timeout = p('execute_timeout', 60.0,
+                                 'seconds to wait for one batch (sim) before the episode fails')
+        self.joint_state_topics = dict(zip(ARMS, p(
+            'joint_state_topics', ['/left/wam/joint_states', '/right/wam/joint_states'],
+            'JointState topic per arm (left, right): robot backend and MCAP demonstrations')))
+        self.trajectory_topics = dict(zip(ARMS, p(
+            'trajectory_topics', ['/left/wam/joint_trajectory', '/right/wam/joint_trajectory'],
+            'JointTrajectory command topic per arm (left, right): robot backend')))
+        self.demo_dt = p('demo_dt', 0.01, 'resampling period (s) of file demonstrations')
+        self.dry_run = p('dry_run', False, 'robot backend: validate and log each rollout, send nothing')
+        self.start_speed_fraction = p('start_speed_fraction', 0.2,
+                                      'robot backend: speed of the move to the start pose, fraction of limits')
+        self.settle_time = p('settle_time', 0.3, 'robot backend: recording time after a rollout ends (s)')
+        self.state_timeout = p('state_timeout', 1.0,
+                               'robot backend: silence of joint_states (s) that ends the episode as failed')
+        self.start_tolerance = p('start_tolerance', 0.05,
+                                 'robot backend: max joint offset (rad) of the first point from the measured pose')
+        self._lock = threading.Lock()
+        self._running: _Running | None = None
+        self._status: dict[str, EpisodeProgress] = {}
+        self._last_id = ''
+        group = MutuallyExclusiveCallbackGroup()
+        self.progress_pub = self.create_publisher(EpisodeProgress, '~/progress', 10)
+        self.result_pub = self.create_publisher(EpisodeResult, '~/episode_result', LATCHED)
+        self.create_service(StartEpisode, '~/start_episode', self.start_episode, callback_group=group)
+        self.create_service(CancelEpisode, '~/cancel_episode', self.cancel_episode, callback_group=group)
+        self.create_service(GetEpisodeStatus, '~/get_status', self.get_status, callback_group=group)
+        self.get_logger().info(f'learner ready; episodes go to {self.output_dir.resolve()}')
+
+    def _declare(self, name: str, default, description: str):
+        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
+
+    # -- services -----------------------------------------------------------
+
+    def start_episode(self, request: StartEpisode.Request, response: StartEpisode.Response):
+        with self._lock:
+            if self._running is not None:
+                return self._refuse(response, f'episode {self._running.episode_id} is running; '
+                                              'cancel it or wait for its result')
+            try:
+                running = self._prepare(request)
+            except (ValueError, OSError, KeyError) as error:
+                return self._refuse(response, str(error))
+            self._running = running
+            self._last_id = running.episode_id
+            running.thread = threading.Thread(target=self._run, args=(running,), daemon=True,
+                                              name=f'episode-{running.episode_id}')
+            running.thread.start()
+        config = running.episode.config
+        response.accepted = True
+        response.episode_id = running.episode_id
+        response.message = (f'{config.task}: {config.method}, {config.num_updates} updates x '
+                            f'{config.rollouts_per_update} rollouts, backend {running.backend_name}, '
+                            f'seed {config.seed}; folder {running.folder.folder}')
+        self.get_logger().info(f'episode {running.episode_id} started: {response.message}')
+        return response
+
+    def cancel_episode(self, request: CancelEpisode.Request, response: CancelEpisode.Response):
+        running = self._running
+        if running is None:
+            response.success, response.message = False, 'no episode is running'
+        elif request.episode_id and request.episode_id != running.episode_id:
+            response.success = False
+            response.message = f'episode {request.episode_id} is not running ({running.episode_id} is)'
+        else:
+            running.cancel.set()
+            response.success = True
+            response.message = f'cancelling {running.episode_id}; it stops after the current batch'
+        return response
+
+    def get_status(self, request: GetEpisodeStatus.Request, response: GetEpisodeStatus.Response):
+        episode_id = request.episode_id or self._last_id
+        progress = self._status.get(episode_id)
+        if progress is None:
+            response.found = False
+            response.message = f'no episode {episode_id!r}' if episode_id else 'no episode yet'
+        else:
+            response.found, response.progress = True, progress
+            response.message = progress.message
+        return response
+
+    # -- episode set-up and thread ------------------------------------------
+
+    def _prepare(self, request: StartEpisode.Request) -> _Running:
+        """Everything that can be checked before the episode starts; ValueError refuses the start."""
+        backend = request.backend or 'kinematic'
+        if backend not in BACKENDS:
+            raise ValueError(f'unknown backend {backend!r}; choose one of {", ".join(BACKENDS)}')
+        if request.resume_from:
+            episode, folder_path = resume(request.resume_from)
+            episode_id = folder_path.name
+            if episode.done:
+                raise ValueError(f'episode {episode_id} already finished its {episode.config.num_updates} updates')
+        else:
+            if not request.task:
+                raise ValueError('no task given')
+            config = EpisodeConfig(
+                task=request.task, algorithm=request.algorithm or 'reps',
+                reduction=request.reduction or 'none', latent_dims=request.latent_dims,
+                num_updates=request.num_updates, rollouts_per_update=request.rollouts_per_update,
+                epsilon=request.epsilon, seed=request.seed)
+            config.resolve(get_task(config.task))
+            demos = None
+            if request.demo_file:
+                task = get_task(config.task)
+                topics = {arm: self.joint_state_topics[arm] for arm in task.arms}
+                demos = load_demonstrations(request.demo_file, topics, self.demo_dt)
+            episode = Episode(config, demonstrations=demos)
+            episode_id = new_episode_id(config.task, config.seed)
+            folder_path = self.output_dir / episode_id
+        folder = EpisodeFolder(folder_path, episode, {
+            'backend': backend, 'demo_file': request.demo_file, 'resume_from': request.resume_from,
+            'episode_id': episode_id})
+        return _Running(episode_id, episode, folder, backend)
+
+    def _backend(self, name: str, dt: float, arms):
+        if name == 'sim':
+            return SimBackend(self, self.sim_service, dt, self.execute_timeout)
+        if name == 'robot':
+            topics = {arm: {'joint_states': self.joint_state_topics[arm],
+                            'joint_trajectory': self.trajectory_topics[arm]} for arm in arms}
+            return RobotBackend(self, dt, topics, self.dry_run, self.start_speed_fraction,
+                                self.settle_time, self.state_timeout, self.start_tolerance)
+        return None
+
+    def _run(self, running: _Running) -> None:
+        episode = running.episode
+        backend = self._backend(running.backend_name, episode.model.dt, episode.task.arms)
+        state, message, executed = EpisodeProgress.STATE_SUCCEEDED, 'finished', None
+        try:
+            if backend is not None:
+                episode.execute = backend
+                if not episode.records:
+                    episode.initial_reward = episode.mean_reward()
+            self._publish_progress(running, None, EpisodeProgress.STATE_RUNNING, 'started')
+            episode.run(progress=lambda record: self._after_update(running, record),
+                        should_stop=running.cancel.is_set)
+            if running.cancel.is_set() and not episode.done:
+                state, message = EpisodeProgress.STATE_CANCELLED, f'cancelled after {len(episode.records)} updates'
+            if backend is not None:
+                executed = backend(episode.mean_trajectories())
+        except BackendError as error:
+            state, message = EpisodeProgress.STATE_FAILED, f'backend failed: {error}; checkpoint kept'
+        except Exception as error:  # noqa: BLE001 - an episode must end with a result, whatever broke
+            self.get_logger().error(traceback.format_exc())
+            state, message = EpisodeProgress.STATE_FAILED, f'{type(error).__name__}: {error}; checkpoint kept'
+        finally:
+            episode.execute = None
+            if backend is not None:
+                backend.close()
+        self._finish(running, state, message, executed)
+
+    def _after_update(self, running: _Running, record: UpdateRecord) -> None:
+        running.folder.after_update()
+        note = 'eta at its bound' if record.eta_at_bound else ''
+        if record.eta_at_bound:
+            self.get_logger().warning(f'{running.episode_id} update {record.update}: Eta in its boundary '
+                                      f'({record.eta:.4g})')
+        self._publish_progress(running, record, EpisodeProgress.STATE_RUNNING, note)
+
+    def _finish(self, running: _Running, state: str, message: str, executed) -> None:
+        episode = running.episode
+        learned = learned_parameters(episode)
+        try:
+            summary = running.folder.finish(state, message, learned, executed)
+        except Exception as error:  # noqa: BLE001 - report what could not be written, still publish
+            self.get_logger().error(traceback.format_exc())
+            message = f'{message}; writing the episode files failed: {error}'
+            summary = {'rollouts_done': episode.records[-1].rollouts if episode.records else 0}
+        last = episode.records[-1] if episode.records else None
+        self._publish_progress(running, last, state, message)
+        result = EpisodeResult()
+        result.stamp = self.get_clock().now().to_msg()
+        result.episode_id, result.state, result.message = running.episode_id, state, message
+        config = episode.config
+        result.task, result.algorithm, result.reduction = config.task, config.algorithm, config.reduction
+        result.backend = running.backend_name
+        result.updates_done = len(episode.records)
+        result.rollouts_done = int(summary['rollouts_done'])
+        result.initial_reward = float(episode.initial_reward)
+        result.final_reward = float(last.mean_reward if last else episode.initial_reward)
+        result.mean_rewards = [float(r.mean_reward) for r in episode.records]
+        result.output_dir = str(running.folder.folder.resolve())
+        result.learned_arms = list(learned)
+        result.learned = [parameters_to_msg(p) for p in learned.values()]
+        self.result_pub.publish(result)
+        self.get_logger().info(f'episode {running.episode_id} {state}: {message}; '
+                               f'reward {result.initial_reward:.5g} -> {result.final_reward:.5g}')
+        with self._lock:
+            self._running = None
+
+    def _publish_progress(self, running: _Running, record: UpdateRecord | None, state: str, message: str) -> None:
+        msg = EpisodeProgress()
+        msg.stamp = self.get_clock().now().to_msg()
+        msg.episode_id, msg.state, msg.message = running.episode_id, state, message
+        config = running.episode.config
+        msg.num_updates = config.num_updates
+        if record is None:
+            msg.mean_reward = float(running.episode.initial_reward)
+        else:
+            msg.update, msg.rollouts_done = record.update, record.rollouts
+            msg.mean_reward = float(record.mean_reward)
+            msg.sample_reward_mean, msg.sample_reward_std = float(record.sample_mean), float(record.sample_std)
+            msg.sample_reward_best = float(record.sample_best)
+            msg.rejected_rollouts = config.rollouts_per_update - record.num_valid
+            msg.eta, msg.kl, msg.effective_sample_size = float(record.eta), float(record.kl), float(record.ess)
+            msg.eta_at_bound, msg.elapsed = bool(record.eta_at_bound), float(record.elapsed)
+        self._status[running.episode_id] = msg
+        self.progress_pub.publish(msg)
+
+    def _refuse(self, response: StartEpisode.Response, message: str) -> StartEpisode.Response:
+        self.get_logger().warning(f'start_episode refused: {message}')
+        response.accepted, response.message = False, message
+        return response
 
 
 def main(args=None) -> int:

@@ -1,0 +1,250 @@
+"""Rollout backends of the learner (SPEC 9.3): planned trajectories in, measured trajectories out.
+
+`kinematic` needs no backend (the reward uses the plan). `sim` sends whole batches to
+the sim bridge's fast service; `robot` plays each rollout on the arms' trajectory
+topics in real time and records their joint states, exactly as on the real WAMs.
+Both are called from the learner's episode thread, never from an executor callback,
+so they may block on futures that the node's executor completes.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from wam_dmp_node.conversions import duration_seconds, trajectory_arrays, trajectory_to_msg
+from wam_dmp_node.core.dmp import Rollouts
+from wam_dmp_node.core.kinematics import JOINT_NAMES, VELOCITY_LIMITS
+from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, validate_trajectory
+from wam_learning_msgs.msg import BimanualTrajectory
+from wam_learning_msgs.srv import ExecuteRollouts
+
+Trajectories = Mapping[str, Rollouts]
+ARMS = ('left', 'right')
+
+
+class BackendError(RuntimeError):
+    """The backend cannot execute rollouts (bridge or driver gone, timeout): the episode fails."""
+
+
+def _wait(future, timeout: float, alive=lambda: True, what: str = 'call') -> object:
+    """Block this (non-executor) thread until the future is done, the timeout passes, or alive() fails."""
+    done = threading.Event()
+    future.add_done_callback(lambda _: done.set())
+    deadline = time.monotonic() + timeout
+    while not done.wait(0.2):
+        if time.monotonic() > deadline:
+            future.cancel()
+            raise BackendError(f'{what} timed out after {timeout:.1f} s')
+        if not alive():
+            future.cancel()
+            raise BackendError(f'{what}: the server went away')
+    if future.exception() is not None:
+        raise BackendError(f'{what} failed: {future.exception()}')
+    return future.result()
+
+
+def _derivative(values: np.ndarray, dt: float) -> np.ndarray:
+    return np.gradient(values, dt, axis=-2)
+
+
+def _rollout_msgs(trajectories: Trajectories, dt: float) -> list[BimanualTrajectory]:
+    k = next(iter(trajectories.values())).positions.shape[0]
+    batch = []
+    for i in range(k):
+        pair = BimanualTrajectory()
+        for arm, rollouts in trajectories.items():
+            setattr(pair, arm, trajectory_to_msg(JOINT_NAMES, dt, rollouts.positions[i], rollouts.velocities[i]))
+        batch.append(pair)
+    return batch
+
+
+class SimBackend:
+    """Batches through /sim_bridge/execute_rollouts, each rollout in its own physics world."""
+
+    def __init__(self, node: Node, service: str, dt: float, timeout: float) -> None:
+        self.node, self.dt, self.timeout = node, dt, timeout
+        self.client = node.create_client(ExecuteRollouts, service, callback_group=ReentrantCallbackGroup())
+        self.service = service
+
+    def close(self) -> None:
+        self.node.destroy_client(self.client)
+
+    def __call__(self, trajectories: Trajectories) -> dict[str, Rollouts]:
+        if not self.client.wait_for_service(timeout_sec=min(self.timeout, 5.0)):
+            raise BackendError(f'{self.service} is not available')
+        request = ExecuteRollouts.Request(rollouts=_rollout_msgs(trajectories, self.dt), sample_dt=self.dt)
+        response = _wait(self.client.call_async(request), self.timeout, self.client.service_is_ready,
+                         f'{self.service} ({len(request.rollouts)} rollouts)')
+        if not response.success:
+            raise BackendError(f'{self.service} refused the batch: {response.message}')
+        out = {}
+        nt = next(iter(trajectories.values())).positions.shape[1]
+        for arm in trajectories:
+            positions, velocities = [], []
+            for k, measured in enumerate(response.measured):
+                if not response.valid[k]:
+                    raise BackendError(f'rollout {k} rejected by the sim: {response.rollout_messages[k]}')
+                _, q, qd, _ = trajectory_arrays(getattr(measured, arm))
+                if q.shape[0] != nt:
+                    raise BackendError(f'rollout {k} {arm}: {q.shape[0]} measured samples, expected {nt}')
+                positions.append(q)
+                velocities.append(qd if qd is not None else _derivative(q, self.dt))
+            q, qd = np.stack(positions), np.stack(velocities)
+            out[arm] = Rollouts(q, qd, _derivative(qd, self.dt))
+        return out
+
+
+@dataclass
+class _Recording:
+    stamps: list
+    positions: list
+    velocities: list
+
+
+class RobotBackend:
+    """Each rollout in real time on /<arm>/wam/joint_trajectory; the reward uses the recorded joint_states.
+
+    Before a rollout every arm's command is validated (SPEC 11) and the arms are moved
+    slowly to its start pose. With dry_run the commands are validated and logged but
+    not sent, and the plan stands in for the measurement.
+    """
+
+    def __init__(self, node: Node, dt: float, topics: Mapping[str, Mapping[str, str]], dry_run: bool,
+                 start_speed_fraction: float, settle_time: float, state_timeout: float,
+                 start_tolerance: float) -> None:
+        self.node, self.dt, self.dry_run = node, dt, dry_run
+        self.start_speed_fraction, self.settle_time = start_speed_fraction, settle_time
+        self.state_timeout, self.start_tolerance = state_timeout, start_tolerance
+        self._lock = threading.Lock()
+        self._latest: dict[str, tuple[float, np.ndarray, np.ndarray]] = {}
+        self._recording: dict[str, _Recording] | None = None
+        group = ReentrantCallbackGroup()
+        # A best-effort subscription matches reliable and best-effort publishers alike, and
+        # drivers differ; a late sample is useless to the recording anyway.
+        state_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self._subscriptions = [
+            node.create_subscription(JointState, names['joint_states'],
+                                     lambda msg, arm=arm: self._on_state(arm, msg), state_qos,
+                                     callback_group=group)
+            for arm, names in topics.items()]
+        self._publishers = {arm: node.create_publisher(JointTrajectory, names['joint_trajectory'], 10)
+                            for arm, names in topics.items()}
+
+    def close(self) -> None:
+        for subscription in self._subscriptions:
+            self.node.destroy_subscription(subscription)
+        for publisher in self._publishers.values():
+            self.node.destroy_publisher(publisher)
+
+    def _on_state(self, arm: str, msg: JointState) -> None:
+        try:
+            order = [list(msg.name).index(n) for n in JOINT_NAMES]
+        except ValueError:
+            return
+        q = np.asarray(msg.position, dtype=float)[order]
+        qd = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == len(msg.name) else np.zeros(7)
+        now = time.monotonic()
+        with self._lock:
+            self._latest[arm] = (now, q, qd)
+            if self._recording is not None and arm in self._recording:
+                rec = self._recording[arm]
+                rec.stamps.append(now)
+                rec.positions.append(q)
+                rec.velocities.append(qd)
+
+    def measured(self, arm: str) -> np.ndarray:
+        """The arm's latest measured positions; BackendError if its driver is silent."""
+        deadline = time.monotonic() + self.state_timeout
+        while True:
+            with self._lock:
+                latest = self._latest.get(arm)
+            if latest is not None and time.monotonic() - latest[0] < self.state_timeout:
+                return latest[1]
+            if time.monotonic() > deadline:
+                raise BackendError(f'no joint_states from the {arm} arm for {self.state_timeout:.1f} s')
+            time.sleep(0.02)
+
+    def _validate(self, arm: str, msg: JointTrajectory, measured: np.ndarray | None) -> None:
+        t, q, qd, qdd = trajectory_arrays(msg)
+        try:
+            validate_trajectory(msg.joint_names, t, q, qd, qdd, measured, start_tolerance=self.start_tolerance)
+        except TrajectoryRejected as error:
+            raise BackendError(f'{arm} command rejected before sending: {error}') from error
+
+    def _move_to_start(self, starts: Mapping[str, np.ndarray]) -> None:
+        """A slow straight joint-space move from the measured pose to each arm's start pose."""
+        moves, duration = {}, 0.0
+        for arm, start in starts.items():
+            current = self.measured(arm)
+            speed = VELOCITY_LIMITS * self.start_speed_fraction
+            duration = max(duration, float(np.max(np.abs(start - current) / speed)), 0.5)
+            moves[arm] = (current, start)
+        steps = max(int(np.ceil(duration / self.dt)), 2)
+        s = np.linspace(0.0, 1.0, steps + 1)
+        blend = 10 * s**3 - 15 * s**4 + 6 * s**5  # min-jerk profile: zero velocity at both ends
+        commands = {}
+        for arm, (current, start) in moves.items():
+            q = current + blend[:, None] * (start - current)
+            qd = np.gradient(q, duration / steps, axis=0)
+            commands[arm] = trajectory_to_msg(JOINT_NAMES, duration / steps, q, qd)
+            self._validate(arm, commands[arm], current)
+        self._send_and_record(commands, duration)
+        for arm, start in starts.items():
+            gap = np.max(np.abs(self.measured(arm) - start))
+            if gap > self.start_tolerance:
+                raise BackendError(f'the {arm} arm did not reach the start pose (off by {gap:.3f} rad)')
+
+    def _send_and_record(self, commands: Mapping[str, JointTrajectory], duration: float) -> dict[str, _Recording]:
+        with self._lock:
+            self._recording = {arm: _Recording([], [], []) for arm in commands}
+        start = time.monotonic()
+        for arm, msg in commands.items():
+            self._publishers[arm].publish(msg)
+        deadline = start + duration + self.settle_time
+        while time.monotonic() < deadline:
+            time.sleep(0.01)
+            with self._lock:
+                silent = [a for a in commands if (self._latest.get(a, (0,))[0] < time.monotonic() - self.state_timeout)]
+            if silent:
+                raise BackendError(f'joint_states stopped during execution ({", ".join(silent)})')
+        with self._lock:
+            recording, self._recording = self._recording, None
+        for rec in recording.values():
+            rec.stamps = [s - start for s in rec.stamps]
+        return recording
+
+    def __call__(self, trajectories: Trajectories) -> dict[str, Rollouts]:
+        k = next(iter(trajectories.values())).positions.shape[0]
+        nt = next(iter(trajectories.values())).positions.shape[1]
+        grid = self.dt * np.arange(nt)
+        out = {arm: (np.empty((k, nt, 7)), np.empty((k, nt, 7))) for arm in trajectories}
+        for i in range(k):
+            commands = {arm: trajectory_to_msg(JOINT_NAMES, self.dt, r.positions[i], r.velocities[i])
+                        for arm, r in trajectories.items()}
+            for arm, msg in commands.items():
+                self._validate(arm, msg, None)
+            if self.dry_run:
+                self.node.get_logger().info(f'dry run: rollout {i + 1}/{k} validated, not sent')
+                for arm, r in trajectories.items():
+                    out[arm][0][i], out[arm][1][i] = r.positions[i], r.velocities[i]
+                continue
+            self._move_to_start({arm: r.positions[i, 0] for arm, r in trajectories.items()})
+            duration = duration_seconds(next(iter(commands.values())).points[-1].time_from_start)
+            recording = self._send_and_record(commands, duration)
+            for arm, rec in recording.items():
+                if len(rec.stamps) < 2:
+                    raise BackendError(f'no joint_states recorded from the {arm} arm during rollout {i}')
+                stamps = np.asarray(rec.stamps)
+                positions, velocities = np.asarray(rec.positions), np.asarray(rec.velocities)
+                out[arm][0][i] = np.column_stack([np.interp(grid, stamps, positions[:, j]) for j in range(7)])
+                out[arm][1][i] = np.column_stack([np.interp(grid, stamps, velocities[:, j]) for j in range(7)])
+        return {arm: Rollouts(q, qd, _derivative(qd, self.dt)) for arm, (q, qd) in out.items()}

@@ -1,0 +1,75 @@
+"""Demonstrations from files (SPEC 9.3 point 3): recorder MCAP or the thesis's FullData text.
+
+Both become one Demonstration per arm on a common uniform grid, positions in
+Barrett joint order; missing derivatives come from splines (SPEC 4.1).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from .demonstration import Demonstration, from_positions, resample
+from .kinematics import JOINT_NAMES
+
+DEFAULT_DT = 0.01
+
+
+def _on_grid(demos: dict[str, Demonstration], dt: float) -> dict[str, Demonstration]:
+    """Resample every arm to dt over the time span all arms share."""
+    start = max(d.t[0] for d in demos.values())
+    end = min(d.t[-1] for d in demos.values())
+    if end - start < 2 * dt:
+        raise ValueError(f'the arms\' recordings overlap for only {max(end - start, 0.0):.3f} s')
+    out = {}
+    for arm, demo in demos.items():
+        keep = (demo.t >= start - 1e-12) & (demo.t <= end + 1e-12)
+        trimmed = Demonstration(demo.t[keep] - start, demo.positions[keep], demo.velocities[keep],
+                                demo.accelerations[keep], demo.joint_names)
+        out[arm] = resample(trimmed, dt)
+    return out
+
+
+def _reorder(names: Sequence[str], positions: np.ndarray, expected: Sequence[str]) -> np.ndarray:
+    missing = [n for n in expected if n not in names]
+    if missing:
+        raise ValueError(f'recording lacks joints {missing} (has {list(names)})')
+    return positions[:, [list(names).index(n) for n in expected]]
+
+
+def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: float = DEFAULT_DT,
+                             joint_names: Sequence[str] = JOINT_NAMES) -> dict[str, Demonstration]:
+    """arm -> Demonstration from the JointState topics of a recording (arm -> topic)."""
+    from .mcap_io import load_joint_state_demo
+
+    demos = {}
+    for arm, topic in topics.items():
+        t, positions, _vel, _eff, names = load_joint_state_demo(path, topic)
+        keep = np.concatenate(([True], np.diff(t) > 0))  # repeated stamps carry no information
+        demos[arm] = from_positions(t[keep], _reorder(names, positions[keep], joint_names), joint_names)
+    return _on_grid(demos, dt)
+
+
+def load_text_demonstrations(path: str | Path, dt: float = DEFAULT_DT,
+                             arms: Sequence[str] = ('left', 'right')) -> dict[str, Demonstration]:
+    """arm -> Demonstration from a FullData.txt (arm 1 = left, arm 2 = right)."""
+    from .thesis_text import read_full_data
+
+    data = read_full_data(path)
+    t = data.t - data.t[0]
+    demos = {arm: Demonstration(t, *data.arm(i), tuple(JOINT_NAMES)) for i, arm in enumerate(arms)}
+    return _on_grid(demos, dt)
+
+
+def load_demonstrations(path: str | Path, topics: Mapping[str, str],
+                        dt: float = DEFAULT_DT) -> dict[str, Demonstration]:
+    """By extension: .mcap (recorder) or .txt (thesis text)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f'demonstration file {path} does not exist')
+    if path.suffix == '.mcap':
+        return load_mcap_demonstrations(path, topics, dt)
+    if path.suffix == '.txt':
+        return load_text_demonstrations(path, dt, tuple(topics))
+    raise ValueError(f'unknown demonstration format {path.suffix!r}: use .mcap or .txt')

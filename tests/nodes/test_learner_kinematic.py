@@ -1,0 +1,86 @@
+"""The learner node on the kinematic backend: service-started episodes equal the core loop."""
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from learner_client import LearnerClient
+from ros_harness import wait_until
+from wam_dmp_node.core.episode import Episode, EpisodeConfig
+from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus
+
+EPISODE_FILES = ('config.json', 'checkpoint.npz', 'progress.csv', 'learning_curve.png',
+                 'learned_parameters.json', 'learned_motion.mcap', 'result.json')
+
+
+@pytest.fixture
+def learner(ros_node, processes, tmp_path):
+    proc = processes.start('wam_dmp_node', 'learner', ros_args=('-p', f'output_dir:={tmp_path / "episodes"}'))
+    client = LearnerClient(ros_node)
+    assert client.wait_ready(), processes.log(proc)
+    yield client
+    assert proc.poll() is None, f'the learner died:\n{processes.log(proc)}'
+
+
+def test_graph_episode_equals_core_loop(learner):
+    fields = dict(task='via_point', algorithm='reps', reduction='coordination', latent_dims=2,
+                  num_updates=6, rollouts_per_update=20, seed=7)
+    response = learner.start(**fields)
+    assert response.accepted, response.message
+    result = learner.wait_result(response.episode_id, 60.0)
+    assert result.state == 'succeeded', result.message
+    core = Episode(EpisodeConfig(task='via_point', algorithm='reps', reduction='coordination', latent_dims=2,
+                                 num_updates=6, rollouts_per_update=20, seed=7))
+    records = core.run()
+    expected = np.array([r.mean_reward for r in records])
+    np.testing.assert_allclose(result.mean_rewards, expected, rtol=0, atol=1e-9)
+    updates = learner.updates(response.episode_id)
+    assert [p.update for p in updates] == list(range(1, 7)), 'progress must arrive every update'
+    np.testing.assert_allclose([p.mean_reward for p in updates], expected, rtol=0, atol=1e-9)
+    assert all(p.num_updates == 6 and p.kl > 0 for p in updates)
+    folder = pathlib.Path(result.output_dir)
+    for name in EPISODE_FILES:
+        assert (folder / name).is_file(), name
+    assert json.loads((folder / 'result.json').read_text())['state'] == 'succeeded'
+    assert result.learned_arms == ['left'] and len(result.learned[0].weights) == 70
+
+
+def test_bad_requests_are_refused_and_the_node_keeps_serving(learner, tmp_path):
+    bad = {
+        'unknown task': dict(task='juggling'),
+        'unknown algorithm': dict(task='via_point', algorithm='gradient'),
+        'unknown reduction': dict(task='via_point', reduction='pca'),
+        'unknown backend': dict(task='via_point', backend='hardware'),
+        'latent_dims above the joint count': dict(task='via_point', reduction='coordination', latent_dims=8),
+        'missing demo file': dict(task='via_point', demo_file=str(tmp_path / 'missing.mcap')),
+        'missing checkpoint': dict(resume_from=str(tmp_path / 'nowhere')),
+        'no task': dict(),
+    }
+    for label, fields in bad.items():
+        response = learner.start(**fields)
+        assert not response.accepted, label
+        assert response.message, label
+    started = learner.start(task='via_point', num_updates=200, rollouts_per_update=30, seed=1)
+    assert started.accepted, started.message
+    again = learner.start(task='via_point', num_updates=2)
+    assert not again.accepted and 'running' in again.message
+    status = learner.call('status', GetEpisodeStatus.Request())
+    assert status.found and status.progress.episode_id == started.episode_id
+    cancel = learner.call('cancel', CancelEpisode.Request())
+    assert cancel.success
+    result = learner.wait_result(started.episode_id, 30.0)
+    assert result.state == 'cancelled' and result.updates_done < 200
+    after = learner.start(task='via_point', num_updates=2, rollouts_per_update=10)
+    assert after.accepted, after.message
+    assert learner.wait_result(after.episode_id, 30.0).state == 'succeeded'
+
+
+def test_result_is_latched_for_a_late_subscriber(ros_node, learner):
+    response = learner.start(task='via_point', num_updates=2, rollouts_per_update=10)
+    assert response.accepted
+    assert wait_until(lambda: any(p.state == 'succeeded' for p in learner.progress
+                                  if p.episode_id == response.episode_id), 30.0, learner.spin)
+    late = LearnerClient(ros_node, subscribe_result=False)
+    late.subscribe_result()
+    assert late.wait_result(response.episode_id, 10.0).state == 'succeeded'
