@@ -1,0 +1,85 @@
+"""Scripted kinesthetic demonstration: a two-hand path and the spring that pulls each flange along it.
+
+The default path moves the left hand from ``left_start`` to ``left_end`` on a
+vertical arc with a minimum-jerk timing; the right hand follows the mirror
+image through the cell's symmetry plane (x = l1 / 2, SPEC 3.2), i.e. the
+plane variety of the thesis's §5.2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from wam_dmp_node.core import kinematics as kin
+
+
+def reflect(points: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
+    """Mirror image of points (..., 3) through the plane n . p = offset."""
+    points = np.asarray(points, float)
+    return points - 2.0 * (points @ normal - offset)[..., None] * normal
+
+
+@dataclass(frozen=True)
+class MirrorPath:
+    """Left-hand arc and its mirror; ``positions``/``velocities`` at times t (s) -> (..., 2, 3) [left, right]."""
+
+    left_start: np.ndarray = field(default_factory=lambda: np.array([0.2, 0.5, 0.05]))
+    left_end: np.ndarray = field(default_factory=lambda: np.array([0.36, 0.6, 0.3]))
+    arc_height: float = 0.12
+    duration: float = 6.0
+    cell: kin.Cell = field(default_factory=kin.Cell)
+
+    def __post_init__(self) -> None:
+        if not (self.duration > 0 and np.isfinite(self.duration)):
+            raise ValueError("duration must be positive")
+        for v in (self.left_start, self.left_end):
+            if np.shape(v) != (3,) or not np.all(np.isfinite(v)):
+                raise ValueError("path end points must be finite 3-vectors")
+
+    def _phase(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Minimum-jerk phase u(t) in [0, 1] and du/dt."""
+        s = np.clip(np.asarray(t, float) / self.duration, 0.0, 1.0)
+        u = s**3 * (10 - 15 * s + 6 * s**2)
+        du = 30 * s**2 * (1 - s) ** 2 / self.duration
+        return u, du
+
+    def left(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Left target position and velocity at t, each (..., 3)."""
+        u, du = self._phase(t)
+        a, b = np.asarray(self.left_start, float), np.asarray(self.left_end, float)
+        up = np.array([0.0, 0.0, 1.0])
+        p = a + u[..., None] * (b - a) + (self.arc_height * np.sin(np.pi * u))[..., None] * up
+        v = du[..., None] * ((b - a) + (self.arc_height * np.pi * np.cos(np.pi * u))[..., None] * up)
+        return p, v
+
+    def targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities (..., 2, 3) of both hands at t."""
+        n, off = self.cell.symmetry_plane
+        p, v = self.left(t)
+        pr, vr = reflect(p, n, off), reflect(v, n, 0.0)
+        return np.stack([p, pr], axis=-2), np.stack([v, vr], axis=-2)
+
+
+def flange_state(q: np.ndarray, qd: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flange position and linear velocity (world frame) from joint states via DH FK and the Jacobian."""
+    J = kin.jacobian(q, base)
+    return kin.flange_positions(q, base), J[:3] @ np.asarray(qd, float)
+
+
+def spring_force(
+    x: np.ndarray, v: np.ndarray, x_target: np.ndarray, v_target: np.ndarray, stiffness: float, damping: float
+) -> np.ndarray:
+    """Hand force of a spring-damper toward a moving target: K (x_t - x) + D (v_t - v)."""
+    return stiffness * (np.asarray(x_target) - x) + damping * (np.asarray(v_target) - v)
+
+
+def start_configurations(path: MirrorPath, q_seed: np.ndarray) -> np.ndarray:
+    """Joint poses (2, 7) with both flanges at the path start: left by IK, right by the joint mirror (SPEC 3.2)."""
+    ik = kin.inverse_kinematics(path.left_start, q_seed, q_rest=q_seed)
+    if not ik.success:
+        raise ValueError(f"path start {path.left_start} is out of reach (IK error {ik.error:.3g} m)")
+    q_right = kin.mirror_joint_map(ik.q, path.cell)
+    if not kin.within_limits(q_right):
+        raise ValueError("the mirrored start pose of the right arm violates its joint limits")
+    return np.stack([ik.q, q_right])
