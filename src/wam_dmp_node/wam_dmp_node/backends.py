@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -92,7 +92,11 @@ class SimBackend:
             positions, velocities = [], []
             for k, measured in enumerate(response.measured):
                 if not response.valid[k]:
-                    raise BackendError(f'rollout {k} rejected by the sim: {response.rollout_messages[k]}')
+                    # Not executed: NaN makes its reward NaN, and the update rejects it (SPEC 5.3).
+                    self.node.get_logger().warning(f'rollout {k} rejected by the sim: {response.rollout_messages[k]}')
+                    positions.append(np.full((nt, 7), np.nan))
+                    velocities.append(np.full((nt, 7), np.nan))
+                    continue
                 _, q, qd, _ = trajectory_arrays(getattr(measured, arm))
                 if q.shape[0] != nt:
                     raise BackendError(f'rollout {k} {arm}: {q.shape[0]} measured samples, expected {nt}')
@@ -118,10 +122,12 @@ class RobotBackend:
     not sent, and the plan stands in for the measurement.
     """
 
-    def __init__(self, node: Node, dt: float, topics: Mapping[str, Mapping[str, str]], dry_run: bool,
-                 start_speed_fraction: float, settle_time: float, state_timeout: float,
-                 start_tolerance: float) -> None:
+    def __init__(self, node: Node, dt: float, topics: Mapping[str, Mapping[str, str]],
+                 joint_names: Mapping[str, Sequence[str]], dry_run: bool, start_speed_fraction: float,
+                 settle_time: float, state_timeout: float, start_tolerance: float) -> None:
         self.node, self.dt, self.dry_run = node, dt, dry_run
+        # The driver's names of each arm's joints, in Barrett order wam_j1..wam_j7.
+        self.joint_names = {arm: list(joint_names[arm]) for arm in topics}
         self.start_speed_fraction, self.settle_time = start_speed_fraction, settle_time
         self.state_timeout, self.start_tolerance = state_timeout, start_tolerance
         self._lock = threading.Lock()
@@ -147,9 +153,9 @@ class RobotBackend:
 
     def _on_state(self, arm: str, msg: JointState) -> None:
         try:
-            order = [list(msg.name).index(n) for n in JOINT_NAMES]
+            order = [list(msg.name).index(n) for n in self.joint_names[arm]]
         except ValueError:
-            return
+            return  # not this arm's joints (a combined joint_states topic carries both arms)
         q = np.asarray(msg.position, dtype=float)[order]
         qd = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == len(msg.name) else np.zeros(7)
         now = time.monotonic()
@@ -174,11 +180,10 @@ class RobotBackend:
             time.sleep(0.02)
 
     def _validate(self, arm: str, msg: JointTrajectory, measured: np.ndarray | None) -> None:
+        """SPEC 11 checks of one command; raises TrajectoryRejected with the reason."""
         t, q, qd, qdd = trajectory_arrays(msg)
-        try:
-            validate_trajectory(msg.joint_names, t, q, qd, qdd, measured, start_tolerance=self.start_tolerance)
-        except TrajectoryRejected as error:
-            raise BackendError(f'{arm} command rejected before sending: {error}') from error
+        validate_trajectory(msg.joint_names, t, q, qd, qdd, measured, expected_names=self.joint_names[arm],
+                            start_tolerance=self.start_tolerance)
 
     def _move_to_start(self, starts: Mapping[str, np.ndarray]) -> None:
         """A slow straight joint-space move from the measured pose to each arm's start pose."""
@@ -195,8 +200,11 @@ class RobotBackend:
         for arm, (current, start) in moves.items():
             q = current + blend[:, None] * (start - current)
             qd = np.gradient(q, duration / steps, axis=0)
-            commands[arm] = trajectory_to_msg(JOINT_NAMES, duration / steps, q, qd)
-            self._validate(arm, commands[arm], current)
+            commands[arm] = trajectory_to_msg(self.joint_names[arm], duration / steps, q, qd)
+            try:
+                self._validate(arm, commands[arm], current)
+            except TrajectoryRejected as error:
+                raise BackendError(f'the move of the {arm} arm to the start pose is invalid: {error}') from error
         self._send_and_record(commands, duration)
         for arm, start in starts.items():
             gap = np.max(np.abs(self.measured(arm) - start))
@@ -228,10 +236,17 @@ class RobotBackend:
         grid = self.dt * np.arange(nt)
         out = {arm: (np.empty((k, nt, 7)), np.empty((k, nt, 7))) for arm in trajectories}
         for i in range(k):
-            commands = {arm: trajectory_to_msg(JOINT_NAMES, self.dt, r.positions[i], r.velocities[i])
+            commands = {arm: trajectory_to_msg(self.joint_names[arm], self.dt, r.positions[i], r.velocities[i])
                         for arm, r in trajectories.items()}
-            for arm, msg in commands.items():
-                self._validate(arm, msg, None)
+            try:
+                for arm, msg in commands.items():
+                    self._validate(arm, msg, None)
+            except TrajectoryRejected as error:
+                # Not executed: NaN makes its reward NaN, and the update rejects it (SPEC 5.3, 7.3).
+                self.node.get_logger().warning(f'rollout {i + 1}/{k} not executed: {arm}: {error}')
+                for arm in trajectories:
+                    out[arm][0][i], out[arm][1][i] = np.nan, np.nan
+                continue
             if self.dry_run:
                 self.node.get_logger().info(f'dry run: rollout {i + 1}/{k} validated, not sent')
                 for arm, r in trajectories.items():

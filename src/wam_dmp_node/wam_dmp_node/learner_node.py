@@ -26,6 +26,7 @@ from wam_dmp_node.core.demo_sources import load_demonstrations
 from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.episode_files import (EpisodeFolder, learned_parameters, new_episode_id,
                                              resume)
+from wam_dmp_node.core.kinematics import JOINT_NAMES
 from wam_dmp_node.core.tasks import get_task
 from wam_dmp_node.node_main import run_node
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
@@ -62,6 +63,9 @@ class LearnerNode(Node):
         self.trajectory_topics = dict(zip(ARMS, p(
             'trajectory_topics', ['/left/wam/joint_trajectory', '/right/wam/joint_trajectory'],
             'JointTrajectory command topic per arm (left, right): robot backend')))
+        self.joint_names = {arm: p(f'joint_names_{arm}', list(JOINT_NAMES),
+                                   f'the driver\'s names of the {arm} arm\'s joints, in order wam_j1..wam_j7')
+                            for arm in ARMS}
         self.demo_dt = p('demo_dt', 0.01, 'resampling period (s) of file demonstrations')
         self.dry_run = p('dry_run', False, 'robot backend: validate and log each rollout, send nothing')
         self.start_speed_fraction = p('start_speed_fraction', 0.2,
@@ -175,7 +179,7 @@ class LearnerNode(Node):
         if name == 'robot':
             topics = {arm: {'joint_states': self.joint_state_topics[arm],
                             'joint_trajectory': self.trajectory_topics[arm]} for arm in arms}
-            return RobotBackend(self, dt, topics, self.dry_run, self.start_speed_fraction,
+            return RobotBackend(self, dt, topics, self.joint_names, self.dry_run, self.start_speed_fraction,
                                 self.settle_time, self.state_timeout, self.start_tolerance)
         return None
 

@@ -1,0 +1,26 @@
+description: two simulated WAMs (PyBullet, headless) with the DMP, learner and recorder nodes
+nodes:
+  sim_bridge:
+    package: wam_sim_bridge
+    executable: sim_bridge
+    parameters:
+      publish_rate: 500.0        # joint_states per arm (Hz), as Barrett's wam_node
+      physics_rate: 1000.0       # PyBullet steps per second
+      gui: false                 # true opens the PyBullet window
+  dmp:
+    package: wam_dmp_node
+    executable: dmp
+  learner:
+    package: wam_dmp_node
+    executable: learner
+    parameters:
+      output_dir: episodes
+      sim_service: /sim_bridge/execute_rollouts
+      joint_state_topics: [/left/wam/joint_states, /right/wam/joint_states]
+      trajectory_topics: [/left/wam/joint_trajectory, /right/wam/joint_trajectory]
+  recorder:
+    package: wam_dmp_node
+    executable: recorder
+    parameters:
+      output_dir: recordings
+      topics: [/left/wam/joint_states, /left/wam/pose, /right/wam/joint_states, /right/wam/pose]
