@@ -24,7 +24,7 @@ import time
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PointStamped, WrenchStamped
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -62,8 +62,8 @@ class VirtualTeacherNode(Node):
             cell=cell,
         )
         self.seed = np.array(p("ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0]).value, float)
-        self.stiffness = float(p("stiffness", 800.0).value)
-        self.damping = float(p("damping", 60.0).value)
+        self.stiffness = float(p("stiffness", 300.0).value)
+        self.damping = float(p("damping", 10.0).value)
         self.prepare_speed = float(p("prepare_speed_fraction", 0.3).value)
         self.settle = float(p("settle_time", 0.5).value)
         self.hold_at_end = bool(p("hold_at_end", True).value)
@@ -75,13 +75,16 @@ class VirtualTeacherNode(Node):
         self._guide_t0: float | None = None
         self._errors: list[float] = []
         cbg = ReentrantCallbackGroup()
+        state_group = MutuallyExclusiveCallbackGroup()  # forces computed in message order
         self.pub_wrench, self.pub_target, self.pub_traj, self.hold_clients = [], [], [], []
         for b, ns in enumerate(namespaces):
             ns = "/" + ns.strip("/")
             self.create_subscription(
                 JointState, f"{ns}/joint_states", lambda m, b=b: self._on_state(b, m),
-                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST),
-                callback_group=cbg,
+                # Depth 1: the spring always acts on the newest state, never on a backlog
+                # (a soft spring, see the stiffness default, tolerates the remaining latency).
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST),
+                callback_group=state_group,
             )
             self.pub_wrench.append(self.create_publisher(WrenchStamped, f"{ns}/teacher_wrench", LATEST_QOS))
             self.pub_target.append(self.create_publisher(PointStamped, f"{ns}/teacher_target", STATE_QOS))
