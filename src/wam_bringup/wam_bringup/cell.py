@@ -5,8 +5,9 @@
     cell --list
 
 Each node runs as `install/<pkg>/lib/<pkg>/<exe> --ros-args ...`, exactly what
-`ros2 run` starts; SIGINT/SIGTERM stop them all (SIGINT, then SIGKILL after a bounded
-wait) and `cell` exits 0. A node that dies is reported; the others keep running.
+`ros2 run` starts, in cell's own process group (so a signal to the group reaches every
+node); SIGINT/SIGTERM stop them all (SIGINT, then SIGKILL after a bounded wait) and
+`cell` exits 0. A node that dies is reported; the others keep running.
 """
 from __future__ import annotations
 
@@ -75,7 +76,7 @@ class Cell:
                 out = open(self.log_dir / f'{spec.name}.log', 'w')
             self.processes[spec.name] = subprocess.Popen(
                 cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                env=dict(os.environ, PYTHONUNBUFFERED='1', **(env or {})), start_new_session=True)
+                env=dict(os.environ, PYTHONUNBUFFERED='1', **(env or {})))
             print(f'cell: started {spec.name} ({spec.package}/{spec.executable}), pid {self.processes[spec.name].pid}',
                   flush=True)
 
@@ -94,7 +95,7 @@ class Cell:
             try:
                 codes[name] = proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
             except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+                proc.kill()
                 proc.wait(timeout=5)
                 codes[name] = None
         shutil.rmtree(self.params_dir, ignore_errors=True)

@@ -29,6 +29,7 @@ from wam_learning_msgs.srv import ExecuteRollouts
 
 Trajectories = Mapping[str, Rollouts]
 ARMS = ('left', 'right')
+DISCOVERY_TIMEOUT = 10.0  # s, for a new subscription to match the driver's publisher
 
 
 class BackendError(RuntimeError):
@@ -159,24 +160,32 @@ class RobotBackend:
         q = np.asarray(msg.position, dtype=float)[order]
         qd = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == len(msg.name) else np.zeros(7)
         now = time.monotonic()
+        # The driver's stamp says when the state was measured; delivery latency would skew the reward.
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         with self._lock:
             self._latest[arm] = (now, q, qd)
             if self._recording is not None and arm in self._recording:
                 rec = self._recording[arm]
-                rec.stamps.append(now)
+                rec.stamps.append(stamp if stamp > 0 else self._ros_now())
                 rec.positions.append(q)
                 rec.velocities.append(qd)
 
     def measured(self, arm: str) -> np.ndarray:
-        """The arm's latest measured positions; BackendError if its driver is silent."""
-        deadline = time.monotonic() + self.state_timeout
+        """The arm's latest measured positions; BackendError if its driver is silent.
+
+        Before the first sample, discovery of the driver may take up to DISCOVERY_TIMEOUT.
+        """
+        with self._lock:
+            first = arm not in self._latest
+        wait = max(self.state_timeout, DISCOVERY_TIMEOUT) if first else self.state_timeout
+        deadline = time.monotonic() + wait
         while True:
             with self._lock:
                 latest = self._latest.get(arm)
             if latest is not None and time.monotonic() - latest[0] < self.state_timeout:
                 return latest[1]
             if time.monotonic() > deadline:
-                raise BackendError(f'no joint_states from the {arm} arm for {self.state_timeout:.1f} s')
+                raise BackendError(f'no joint_states from the {arm} arm for {wait:.1f} s')
             time.sleep(0.02)
 
     def _validate(self, arm: str, msg: JointTrajectory, measured: np.ndarray | None) -> None:
@@ -214,8 +223,9 @@ class RobotBackend:
     def _send_and_record(self, commands: Mapping[str, JointTrajectory], duration: float) -> dict[str, _Recording]:
         with self._lock:
             self._recording = {arm: _Recording([], [], []) for arm in commands}
-        start = time.monotonic()
+        start, sent = time.monotonic(), self._ros_now()
         for arm, msg in commands.items():
+            msg.header.stamp = self.node.get_clock().now().to_msg()
             self._publishers[arm].publish(msg)
         deadline = start + duration + self.settle_time
         while time.monotonic() < deadline:
@@ -227,8 +237,11 @@ class RobotBackend:
         with self._lock:
             recording, self._recording = self._recording, None
         for rec in recording.values():
-            rec.stamps = [s - start for s in rec.stamps]
+            rec.stamps = [s - sent for s in rec.stamps]
         return recording
+
+    def _ros_now(self) -> float:
+        return self.node.get_clock().now().nanoseconds * 1e-9
 
     def __call__(self, trajectories: Trajectories) -> dict[str, Rollouts]:
         k = next(iter(trajectories.values())).positions.shape[0]

@@ -164,7 +164,7 @@ class LearnerNode(Node):
             if request.demo_file:
                 task = get_task(config.task)
                 topics = {arm: self.joint_state_topics[arm] for arm in task.arms}
-                demos = load_demonstrations(request.demo_file, topics, self.demo_dt)
+                demos = load_demonstrations(request.demo_file, topics, self.demo_dt, self.joint_names)
             episode = Episode(config, demonstrations=demos)
             episode_id = new_episode_id(config.task, config.seed)
             folder_path = self.output_dir / episode_id

@@ -39,15 +39,20 @@ def _reorder(names: Sequence[str], positions: np.ndarray, expected: Sequence[str
 
 
 def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: float = DEFAULT_DT,
-                             joint_names: Sequence[str] = JOINT_NAMES) -> dict[str, Demonstration]:
-    """arm -> Demonstration from the JointState topics of a recording (arm -> topic)."""
+                             joint_names: Mapping[str, Sequence[str]] | None = None) -> dict[str, Demonstration]:
+    """arm -> Demonstration from the JointState topics of a recording (arm -> topic).
+
+    joint_names: arm -> the driver's names of its joints in Barrett order (default
+    wam_j1..wam_j7); the demonstrations carry Barrett names.
+    """
     from .mcap_io import load_joint_state_demo
 
     demos = {}
     for arm, topic in topics.items():
         t, positions, _vel, _eff, names = load_joint_state_demo(path, topic)
         keep = np.concatenate(([True], np.diff(t) > 0))  # repeated stamps carry no information
-        demos[arm] = from_positions(t[keep], _reorder(names, positions[keep], joint_names), joint_names)
+        driver_names = JOINT_NAMES if joint_names is None else joint_names[arm]
+        demos[arm] = from_positions(t[keep], _reorder(names, positions[keep], driver_names), JOINT_NAMES)
     return _on_grid(demos, dt)
 
 
@@ -62,14 +67,14 @@ def load_text_demonstrations(path: str | Path, dt: float = DEFAULT_DT,
     return _on_grid(demos, dt)
 
 
-def load_demonstrations(path: str | Path, topics: Mapping[str, str],
-                        dt: float = DEFAULT_DT) -> dict[str, Demonstration]:
+def load_demonstrations(path: str | Path, topics: Mapping[str, str], dt: float = DEFAULT_DT,
+                        joint_names: Mapping[str, Sequence[str]] | None = None) -> dict[str, Demonstration]:
     """By extension: .mcap (recorder) or .txt (thesis text)."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f'demonstration file {path} does not exist')
     if path.suffix == '.mcap':
-        return load_mcap_demonstrations(path, topics, dt)
+        return load_mcap_demonstrations(path, topics, dt, joint_names)
     if path.suffix == '.txt':
         return load_text_demonstrations(path, dt, tuple(topics))
     raise ValueError(f'unknown demonstration format {path.suffix!r}: use .mcap or .txt')

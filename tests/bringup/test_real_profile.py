@@ -1,0 +1,43 @@
+"""The real-driver profile through `cell`, against a stand-in for the drivers (no sim bridge):
+a robot-backend episode runs end to end on the drivers' own topic and joint names."""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from demo_files import write_slow_demo
+from learner_client import LearnerClient
+from ros_harness import wait_until
+from wam_dmp_node.core.mcap_io import read_messages
+
+HERE = Path(__file__).resolve().parent
+NAMES = {arm: [f'{arm}_j{i}' for i in range(1, 8)] for arm in ('left', 'right')}
+
+
+def test_robot_episode_against_standin_drivers(ros_node, processes, tmp_path):
+    driver = processes.start_command([sys.executable, str(HERE / 'standin_driver.py')], 'standin_driver')
+    demo = tmp_path / 'demo.mcap'
+    write_slow_demo(demo, 'via_point', stretch=3.0, topics={'left': '/joint_states'}, joint_names=NAMES)
+    cell = processes.start('wam_bringup', 'cell', 'real_ros2_control',
+                           '--set', f'learner.output_dir={tmp_path / "episodes"}',
+                           '--set', 'learner.start_speed_fraction=0.5')
+    learner = LearnerClient(ros_node)
+    assert learner.wait_ready(30.0), processes.log(cell)
+    response = learner.start(task='via_point', demo_file=str(demo), backend='robot', num_updates=2,
+                             rollouts_per_update=3, seed=2)
+    assert response.accepted, response.message
+    result = learner.wait_result(response.episode_id, 180.0)
+    assert result.state == 'succeeded', f'{result.message}\n{processes.log(cell)}'
+    assert result.updates_done == 2 and np.all(np.isfinite(result.mean_rewards))
+    assert np.isfinite(result.initial_reward)
+    folder = Path(result.output_dir)
+    assert json.loads((folder / 'config.json').read_text())['backend'] == 'robot'
+    executed = [m for m in read_messages(folder / 'learned_motion.mcap') if m.topic == '/learned/left/executed']
+    commanded = [m for m in read_messages(folder / 'learned_motion.mcap') if m.topic == '/learned/left/commanded']
+    assert len(executed) == len(commanded) >= 290  # 2.97 s of demonstration at dt = 0.01
+    error = max(np.abs(np.subtract(e.message.position, c.message.position)).max()
+                for e, c in zip(executed[5:-5], commanded[5:-5]))
+    assert error < 0.05, f'the stand-in follows commands exactly; executed differs by {error} rad'
+    assert processes.stop(cell) == 0, processes.log(cell)
+    assert processes.stop(driver) == 0
