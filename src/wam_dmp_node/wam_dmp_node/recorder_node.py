@@ -1,21 +1,305 @@
-"""The `recorder` node: records kinesthetic demonstrations to MCAP."""
+"""The ``recorder`` node: records the arms' topics to MCAP in rosbag2's layout (SPEC 9.2, 10).
+
+Services: ``/recorder/start`` (wam_learning_msgs/StartRecording) and ``/recorder/stop``
+(std_srvs/Trigger, whose message names the file and the message count).  Subscriptions are
+raw (serialized CDR goes straight to the file) with reliability and durability adapted to the
+publishers found in the graph, as rosbag2 does.  SIGINT, SIGTERM and ``stop`` finish a
+complete file; the file is flushed chunk by chunk so that SIGKILL loses at most the last
+``flush_period`` seconds.
+"""
+
+from __future__ import annotations
+
+import importlib
 import sys
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple
 
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
+                       QoSReliabilityPolicy)
+from std_srvs.srv import Trigger
+from wam_learning_msgs.srv import StartRecording
 
-from wam_dmp_node.node_main import run_node
+from wam_dmp_node.core.mcap_io import McapRecordingWriter, canonical_type_name
+
+DEFAULT_TOPICS = ['/left/wam/joint_states', '/left/wam/pose',
+                  '/right/wam/joint_states', '/right/wam/pose']
+
+
+def message_class(type_name: str) -> Any:
+    """Python class of a ``pkg/msg/Type`` message (ValueError if it is not installed)."""
+    pkg, _, name = canonical_type_name(type_name).split('/')
+    try:
+        return getattr(importlib.import_module(f'{pkg}.msg'), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f'message type {type_name} is not installed') from None
+
+
+def _duration(value: Duration) -> Dict[str, int]:
+    ns = int(value.nanoseconds)
+    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+
+
+def qos_to_dict(qos: QoSProfile) -> Dict[str, Any]:
+    """A publisher's QoS as the mapping that ``offered_qos_profiles`` stores."""
+    return {
+        'history': qos.history.short_key,
+        'depth': int(qos.depth),
+        'reliability': qos.reliability.short_key,
+        'durability': qos.durability.short_key,
+        'deadline': _duration(qos.deadline),
+        'lifespan': _duration(qos.lifespan),
+        'liveliness': qos.liveliness.short_key,
+        'liveliness_lease_duration': _duration(qos.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def adapted_qos(publisher_qos: List[QoSProfile], depth: int) -> QoSProfile:
+    """Subscription QoS compatible with every publisher (rosbag2's adapt_request_to_offers)."""
+    reliable = all(q.reliability == QoSReliabilityPolicy.RELIABLE for q in publisher_qos)
+    latched = all(q.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for q in publisher_qos)
+    return QoSProfile(
+        history=QoSHistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=QoSReliabilityPolicy.RELIABLE if reliable
+        else QoSReliabilityPolicy.BEST_EFFORT,
+        durability=QoSDurabilityPolicy.TRANSIENT_LOCAL if latched
+        else QoSDurabilityPolicy.VOLATILE)
 
 
 class RecorderNode(Node):
-    """records kinesthetic demonstrations to MCAP."""
+    """Records topics to MCAP on request."""
 
     def __init__(self) -> None:
         super().__init__('recorder')
-        self.get_logger().info('recorder node started')
+        p = self.declare_parameter
+        self.output_dir = Path(p('output_dir', 'recordings', ParameterDescriptor(
+            description='folder of timestamped recordings (StartRecording with empty path)'))
+            .value)
+        self.default_topics = list(p('topics', DEFAULT_TOPICS, ParameterDescriptor(
+            description='topics recorded when a request names none')).value)
+        self.type_wait = float(p('type_wait_timeout', 5.0, ParameterDescriptor(
+            description='seconds to wait for each topic to have a publisher')).value)
+        self.queue_depth = int(p('queue_depth', 1000, ParameterDescriptor(
+            description='subscription history depth (does not affect QoS matching)')).value)
+        self.flush_period = float(p('flush_period', 0.5, ParameterDescriptor(
+            description='close the chunk and flush the file at least this often (s)')).value)
+        self.chunk_size = int(p('chunk_size', 1024 * 1024, ParameterDescriptor(
+            description='MCAP chunk size soft limit (bytes)')).value)
+        self.compression = str(p('compression', 'zstd', ParameterDescriptor(
+            description='chunk compression: none, zstd or lz4')).value)
+        self.report_period = float(p('report_period', 5.0, ParameterDescriptor(
+            description='log the message counts this often while recording (s); 0 = never'))
+            .value)
+        autostart = bool(p('autostart', False, ParameterDescriptor(
+            description='start recording the default topics at start-up')).value)
+        if self.flush_period <= 0.0 or self.flush_period > 1.0:
+            raise ValueError(f'flush_period must be in (0, 1] s, got {self.flush_period}')
+
+        self._writer: Optional[McapRecordingWriter] = None
+        self._subscriptions: List[Any] = []
+        self._timers: List[Any] = []
+        self._use_clock = False
+        self.create_service(StartRecording, '~/start', self._on_start)
+        self.create_service(Trigger, '~/stop', self._on_stop)
+        if autostart:
+            self._one_shot = self.create_timer(0.0, self._autostart)
+        self.get_logger().info(f'recorder ready (output_dir {self.output_dir})')
+
+    # ------------------------------------------------------------------ services
+    def _autostart(self) -> None:
+        self.destroy_timer(self._one_shot)
+        try:
+            path = self.start_recording('', [])
+            self.get_logger().info(f'recording to {path}')
+        except ValueError as err:
+            self.get_logger().error(f'autostart failed: {err}')
+
+    def _on_start(self, request: StartRecording.Request,
+                  response: StartRecording.Response) -> StartRecording.Response:
+        try:
+            path = self.start_recording(request.path, list(request.topics))
+        except ValueError as err:
+            response.success, response.message = False, str(err)
+            self.get_logger().warning(f'start refused: {err}')
+        except Exception as err:  # noqa: BLE001 -- no exception may escape a callback
+            response.success, response.message = False, f'unexpected error: {err!r}'
+            self.get_logger().error(response.message)
+        else:
+            response.success, response.path = True, str(path)
+            response.message = f'recording {len(self._subscriptions)} topics to {path}'
+        return response
+
+    def _on_stop(self, request: Trigger.Request, response: Trigger.Response
+                 ) -> Trigger.Response:
+        try:
+            response.message = self.stop_recording()
+            response.success = True
+        except ValueError as err:
+            response.success, response.message = False, str(err)
+        except Exception as err:  # noqa: BLE001
+            response.success, response.message = False, f'unexpected error: {err!r}'
+            self.get_logger().error(response.message)
+        return response
+
+    # ------------------------------------------------------------------ recording
+    def _resolve_path(self, requested: str) -> Path:
+        if requested:
+            return Path(requested).expanduser()
+        stamp = datetime.now().strftime('%Y%m%d_%H%M%S')
+        path = self.output_dir / f'demo_{stamp}.mcap'
+        index = 1
+        while path.exists():
+            path = self.output_dir / f'demo_{stamp}_{index}.mcap'
+            index += 1
+        return path
+
+    def _wait_for_types(self, topics: List[str]) -> Dict[str, Tuple[str, list]]:
+        """Topic -> (type, publisher infos), waiting up to ``type_wait_timeout`` for all."""
+        deadline = time.monotonic() + self.type_wait
+        found: Dict[str, Tuple[str, list]] = {}
+        while True:
+            for topic in topics:
+                if topic in found:
+                    continue
+                infos = self.get_publishers_info_by_topic(topic)
+                if infos:
+                    types = {i.topic_type for i in infos}
+                    if len(types) > 1:
+                        raise ValueError(f'{topic} has publishers of several types: '
+                                         f'{sorted(types)}')
+                    found[topic] = (types.pop(), infos)
+            missing = [t for t in topics if t not in found]
+            if not missing:
+                return found
+            if time.monotonic() >= deadline:
+                raise ValueError(f'no publisher on {", ".join(missing)} after '
+                                 f'{self.type_wait:g} s')
+            time.sleep(0.05)
+
+    def start_recording(self, requested_path: str, topics: List[str]) -> Path:
+        """Open a new file and subscribe; ValueError when the request cannot be served."""
+        if self._writer is not None:
+            raise ValueError(f'already recording to {self._writer.path}; stop it first')
+        topics = topics or self.default_topics
+        names = []
+        for topic in topics:
+            if not topic.strip():
+                raise ValueError('empty topic name in request')
+            try:
+                resolved = self.resolve_topic_name(topic.strip())
+            except Exception as err:  # noqa: BLE001 -- rclpy raises several name errors
+                raise ValueError(f'invalid topic name {topic!r}: {err}') from None
+            if resolved not in names:
+                names.append(resolved)
+        path = self._resolve_path(requested_path)
+        if path.exists():
+            raise ValueError(f'{path} already exists; refusing to overwrite')
+        found = self._wait_for_types(names)
+        classes = {t: message_class(type_name) for t, (type_name, _) in found.items()}
+
+        writer = McapRecordingWriter(path, compression=self.compression,
+                                     chunk_size=self.chunk_size,
+                                     flush_period=self.flush_period)
+        try:
+            self._use_clock = self.get_clock().ros_time_is_active
+            subscriptions = []
+            for topic in names:
+                type_name, infos = found[topic]
+                type_hash = str(infos[0].topic_type_hash)
+                channel = writer.add_topic(
+                    topic, type_name, [qos_to_dict(i.qos_profile) for i in infos],
+                    type_hash=None if type_hash == 'INVALID' else type_hash)
+                qos = adapted_qos([i.qos_profile for i in infos], self.queue_depth)
+                subscriptions.append(self.create_subscription(
+                    classes[topic], topic, self._make_callback(writer, channel), qos,
+                    raw=True))
+        except Exception:
+            writer.close()
+            raise
+        self._writer = writer
+        self._subscriptions = subscriptions
+        self._timers = [self.create_timer(min(0.25, self.flush_period / 2.0), self._flush)]
+        if self.report_period > 0.0:
+            self._timers.append(self.create_timer(self.report_period, self._report))
+        self.get_logger().info(f'recording {", ".join(names)} to {path}')
+        return path
+
+    def _make_callback(self, writer: McapRecordingWriter, channel: int):
+        def on_message(data: bytes, info: Dict[str, Any]) -> None:
+            # The middleware's reception time is free of executor latency; with sim time the
+            # node clock is the time base a replay must follow.
+            if self._use_clock:
+                log_time = self.get_clock().now().nanoseconds
+            else:
+                log_time = info.get('received_timestamp') or time.time_ns()
+            try:
+                writer.write(channel, data, log_time, info.get('source_timestamp') or log_time)
+            except ValueError:
+                pass  # a message racing with stop after the file was closed
+        return on_message
+
+    def _flush(self) -> None:
+        if self._writer is not None:
+            self._writer.flush_if_due()
+
+    def _report(self) -> None:
+        if self._writer is not None:
+            counts = ', '.join(f'{t} {n}' for t, n in self._writer.topic_counts.items())
+            self.get_logger().info(f'{self._writer.path}: {self._writer.message_count} '
+                                   f'messages ({counts})')
+
+    def stop_recording(self) -> str:
+        """Unsubscribe and finish the file; return a message naming it and the count."""
+        if self._writer is None:
+            raise ValueError('not recording')
+        for sub in self._subscriptions:
+            self.destroy_subscription(sub)
+        for timer in self._timers:
+            self.destroy_timer(timer)
+        self._subscriptions, self._timers = [], []
+        writer, self._writer = self._writer, None
+        counts = writer.close()
+        total = sum(counts.values())
+        detail = ', '.join(f'{t} {n}' for t, n in counts.items())
+        message = f'wrote {total} messages to {writer.path} ({detail})'
+        self.get_logger().info(message)
+        return message
+
+    def destroy_node(self) -> None:
+        if self._writer is not None:
+            try:
+                self.stop_recording()
+            except Exception as err:  # noqa: BLE001 -- finish the file whatever happens
+                self.get_logger().error(f'finishing the recording failed: {err!r}')
+                if self._writer is not None:
+                    self._writer.close()
+        super().destroy_node()
 
 
-def main(args=None) -> int:
-    return run_node(RecorderNode, args)
+def main(args: Optional[List[str]] = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    try:
+        node = RecorderNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == '__main__':

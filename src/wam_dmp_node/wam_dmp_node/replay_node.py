@@ -1,21 +1,302 @@
-"""The `replay` node: republishes an MCAP demonstration on its topics."""
+"""The ``replay`` node: plays an MCAP demonstration back (SPEC 9.2, 10).
+
+Mode ``topics`` republishes every recorded message (serialized bytes, unchanged) on its topic,
+optionally remapped, with the recorded log-time spacing divided by ``rate``; a dedicated thread
+publishes against absolute deadlines.  Mode ``trajectory`` turns each arm's recorded
+``/<arm>/wam/joint_states`` into one trajectory_msgs/JointTrajectory on
+``/<arm>/wam/joint_trajectory`` (subsampled every ``trajectory_dt``, with velocities), preceded
+by a ``start_move_duration`` move from the arm's measured pose when it is elsewhere, so that the
+arms reproduce the demonstration.  The node exits when done unless ``loop`` is set.
+"""
+
+from __future__ import annotations
+
 import sys
+import threading
+import time
+from typing import Dict, List, Optional, Tuple
 
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Duration as DurationMsg
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from wam_dmp_node.node_main import run_node
+from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info, read_messages
+from wam_dmp_node.recorder_node import message_class
+
+MODES = ('topics', 'trajectory')
+
+
+def parse_remap(rules: List[str]) -> Dict[str, str]:
+    """``['from:=to', ...]`` -> {from: to}."""
+    out = {}
+    for rule in rules:
+        source, sep, target = rule.partition(':=')
+        if not sep or not source.strip() or not target.strip():
+            raise ValueError(f"remap rule {rule!r} is not 'from:=to'")
+        out[source.strip()] = target.strip()
+    return out
+
+
+def subsample_indices(t: np.ndarray, dt: float) -> np.ndarray:
+    """Indices of samples at least ``dt`` apart, always keeping the first and the last."""
+    keep = [0]
+    for i in range(1, t.size - 1):
+        if t[i] - t[keep[-1]] >= dt:
+            keep.append(i)
+    if t.size > 1:
+        if t[-1] - t[keep[-1]] < 0.5 * dt and len(keep) > 1:
+            keep[-1] = t.size - 1
+        else:
+            keep.append(t.size - 1)
+    return np.asarray(keep)
+
+
+def _duration_msg(seconds: float) -> DurationMsg:
+    ns = int(round(seconds * 1e9))
+    return DurationMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class ReplayNode(Node):
-    """republishes an MCAP demonstration on its topics."""
+    """Replays an MCAP recording as topics or as trajectory commands."""
 
     def __init__(self) -> None:
         super().__init__('replay')
-        self.get_logger().info('replay node started')
+        p = self.declare_parameter
+        self.file = str(p('file', '', ParameterDescriptor(
+            description='MCAP file to replay')).value)
+        self.rate = float(p('rate', 1.0, ParameterDescriptor(
+            description='playback speed factor (2.0 = twice as fast)')).value)
+        self.loop = bool(p('loop', False, ParameterDescriptor(
+            description='start again at the end instead of exiting')).value)
+        remap = p('remap', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description="output topic remaps, 'from:=to'")).value or []
+        self.start_offset = float(p('start_offset', 0.0, ParameterDescriptor(
+            description='skip this many seconds at the start of the recording')).value)
+        self.mode = str(p('mode', 'topics', ParameterDescriptor(
+            description='topics: republish the recording; trajectory: command the arms'))
+            .value)
+        topics = p('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='recorded topics to replay (empty = all)')).value or []
+        self.wait_for_subscribers = float(p('wait_for_subscribers', 2.0, ParameterDescriptor(
+            description='seconds to wait for a subscriber on each output topic')).value)
+        self.queue_depth = int(p('queue_depth', 100, ParameterDescriptor(
+            description='publisher history depth')).value)
+        self.arms = list(p('arms', ['left', 'right'], ParameterDescriptor(
+            description='arms commanded in trajectory mode')).value)
+        self.trajectory_dt = float(p('trajectory_dt', 0.02, ParameterDescriptor(
+            description='spacing of the trajectory points (s)')).value)
+        self.start_move_duration = float(p('start_move_duration', 3.0, ParameterDescriptor(
+            description='time to move from the measured pose to the demonstration start (s)'))
+            .value)
+
+        if not self.file:
+            raise ValueError("parameter 'file' is required")
+        if not self.rate > 0.0:
+            raise ValueError(f'rate must be positive, got {self.rate}')
+        if self.start_offset < 0.0:
+            raise ValueError(f'start_offset must be >= 0, got {self.start_offset}')
+        if self.mode not in MODES:
+            raise ValueError(f'mode must be one of {MODES}, got {self.mode!r}')
+        if not self.trajectory_dt > 0.0:
+            raise ValueError(f'trajectory_dt must be positive, got {self.trajectory_dt}')
+        self.remap = parse_remap(list(remap))
+        self.info = read_info(self.file)
+        self.topics = list(topics) or list(self.info.channels)
+        unknown = [t for t in self.topics if t not in self.info.channels]
+        if unknown:
+            raise ValueError(f'{self.file} has no topics {unknown}')
+
+        self.done = threading.Event()
+        self.exit_code = 0
+        self._stop = threading.Event()
+        if self.mode == 'topics':
+            self._prepare_topics()
+            target = self._play_topics
+        else:
+            self._prepare_trajectories()
+            target = self._play_trajectories
+        self._thread = threading.Thread(target=self._run, args=(target,), daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ common
+    def _run(self, target) -> None:
+        try:
+            target()
+        except Exception as err:  # noqa: BLE001 -- report and exit instead of hanging
+            self.get_logger().error(f'replay failed: {err!r}')
+            self.exit_code = 1
+        finally:
+            self.done.set()
+
+    def _out(self, topic: str) -> str:
+        return self.remap.get(topic, topic)
+
+    def _await_subscribers(self, publishers) -> None:
+        deadline = time.monotonic() + self.wait_for_subscribers
+        while not self._stop.is_set() and time.monotonic() < deadline:
+            if all(pub.get_subscription_count() > 0 for pub in publishers):
+                return
+            time.sleep(0.02)
+        missing = [pub.topic_name for pub in publishers if pub.get_subscription_count() == 0]
+        if missing:
+            self.get_logger().warning(f'no subscriber yet on {", ".join(missing)}')
+
+    def _sleep_until(self, deadline: float) -> bool:
+        """Sleep until the monotonic ``deadline``; False when asked to stop."""
+        while True:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                return not self._stop.is_set()
+            if self._stop.wait(min(remaining, 0.1)):
+                return False
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+    # ------------------------------------------------------------------ topics mode
+    def _prepare_topics(self) -> None:
+        messages = list(read_messages(self.file, topics=self.topics, decode=False))
+        if not messages:
+            raise ValueError(f'{self.file} holds no messages on {self.topics}')
+        messages.sort(key=lambda m: m.log_time)
+        first = messages[0].log_time + int(round(self.start_offset * 1e9))
+        self._schedule: List[Tuple[float, int, bytes]] = []
+        self._publishers = {}
+        for topic in self.topics:
+            channel = self.info.channels[topic]
+            profiles = channel.qos_profiles
+            qos = QoSProfile(depth=self.queue_depth)
+            if profiles:
+                qos.reliability = QoSReliabilityPolicy.get_from_short_key(
+                    profiles[0]['reliability'])
+                qos.durability = QoSDurabilityPolicy.get_from_short_key(
+                    profiles[0]['durability'])
+            self._publishers[topic] = self.create_publisher(
+                message_class(channel.type_name), self._out(topic), qos)
+        index = {t: i for i, t in enumerate(self.topics)}
+        self._pub_list = [self._publishers[t] for t in self.topics]
+        for m in messages:
+            if m.log_time >= first:
+                self._schedule.append(((m.log_time - first) * 1e-9, index[m.topic], m.data))
+        if not self._schedule:
+            raise ValueError(f'start_offset {self.start_offset} s is past the recording end')
+        self.get_logger().info(f'replaying {len(self._schedule)} messages of {self.file} at '
+                               f'rate {self.rate:g}')
+
+    def _play_topics(self) -> None:
+        self._await_subscribers(self._pub_list)
+        while not self._stop.is_set():
+            start = time.monotonic() + 0.01
+            for offset, pub_index, data in self._schedule:
+                if not self._sleep_until(start + offset / self.rate):
+                    return
+                self._pub_list[pub_index].publish(data)
+            if not self.loop:
+                return
+
+    # ------------------------------------------------------------------ trajectory mode
+    def _prepare_trajectories(self) -> None:
+        self._demos = {}
+        self._commands = {}
+        self._measured: Dict[str, Optional[np.ndarray]] = {}
+        for arm in self.arms:
+            topic = f'/{arm}/wam/joint_states'
+            if topic not in self.info.channels:
+                raise ValueError(f'{self.file} has no {topic}')
+            t, q, qd, _, names = load_joint_state_demo(self.file, topic)
+            keep = t >= self.start_offset
+            if keep.sum() < 2:
+                raise ValueError(f'fewer than 2 samples of {topic} after start_offset')
+            t, q = t[keep] - t[keep][0], q[keep]
+            qd = np.gradient(q, t, axis=0) if qd is None else qd[keep]
+            idx = subsample_indices(t, self.trajectory_dt * self.rate)
+            self._demos[arm] = (t[idx] / self.rate, q[idx], qd[idx] * self.rate, names)
+            self._commands[arm] = self.create_publisher(
+                JointTrajectory, self._out(f'/{arm}/wam/joint_trajectory'), 10)
+            self._measured[arm] = None
+            self.create_subscription(JointState, topic, self._state_callback(arm, names), 10)
+
+    def _state_callback(self, arm: str, names: List[str]):
+        def on_state(msg: JointState) -> None:
+            if sorted(msg.name) == sorted(names) and len(msg.position) == len(msg.name):
+                order = [list(msg.name).index(n) for n in names]
+                self._measured[arm] = np.asarray(msg.position, dtype=float)[order]
+        return on_state
+
+    def trajectory_for(self, arm: str, measured: Optional[np.ndarray]) -> JointTrajectory:
+        """The command reproducing ``arm``'s demonstration, from ``measured`` if given."""
+        t, q, qd, names = self._demos[arm]
+        shift = 0.0
+        points = []
+        if measured is not None and np.max(np.abs(measured - q[0])) > 1e-3:
+            shift = self.start_move_duration
+            points.append(JointTrajectoryPoint(
+                positions=measured.tolist(), velocities=[0.0] * len(names),
+                time_from_start=_duration_msg(0.0)))
+        for k in range(t.size):
+            points.append(JointTrajectoryPoint(
+                positions=q[k].tolist(), velocities=qd[k].tolist(),
+                time_from_start=_duration_msg(shift + t[k])))
+        # A zero header stamp means "start on receipt" (joint_trajectory_controller).
+        return JointTrajectory(joint_names=list(names), points=points)
+
+    def _play_trajectories(self) -> None:
+        self._await_subscribers(list(self._commands.values()))
+        while not self._stop.is_set():
+            deadline = time.monotonic() + self.wait_for_subscribers
+            while (any(v is None for v in self._measured.values())
+                   and time.monotonic() < deadline and not self._stop.is_set()):
+                time.sleep(0.02)
+            longest = 0.0
+            for arm, pub in self._commands.items():
+                measured = self._measured[arm]
+                if measured is None:
+                    self.get_logger().warning(f'no {arm} joint state; sending the demonstration '
+                                              'without a move to start')
+                msg = self.trajectory_for(arm, measured)
+                end = msg.points[-1].time_from_start
+                longest = max(longest, end.sec + end.nanosec * 1e-9)
+                pub.publish(msg)
+            self.get_logger().info(f'sent the demonstration to {", ".join(self._commands)} '
+                                   f'({longest:.2f} s)')
+            if not self._sleep_until(time.monotonic() + longest + 0.5) or not self.loop:
+                return
+            for arm in self._measured:
+                self._measured[arm] = None
 
 
-def main(args=None) -> int:
-    return run_node(ReplayNode, args)
+def main(args: Optional[List[str]] = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    executor = SingleThreadedExecutor()
+    code = 0
+    try:
+        node = ReplayNode()
+        executor.add_node(node)
+        while not node.done.is_set():
+            executor.spin_once(timeout_sec=0.05)
+        code = node.exit_code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as err:
+        print(f'replay: {err}', file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            node.stop()
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
 
 
 if __name__ == '__main__':

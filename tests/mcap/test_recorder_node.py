@@ -1,0 +1,189 @@
+"""The recorder node as a process, against a real rclpy publisher process (SPEC 9.2, 10, 11)."""
+
+import os
+import re
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from std_srvs.srv import Trigger
+from wam_learning_msgs.srv import StartRecording
+
+from joint_state_publisher import expected_pose, expected_values
+from ros_harness import ProcessGroup, wait_until
+from ros_helpers import call, spin_for, start_publisher
+from wam_dmp_node.core.mcap_io import parse_qos_profiles, read_info, read_messages
+
+ARMS = ['left', 'right']
+JS = [f'/{a}/wam/joint_states' for a in ARMS]
+POSE = [f'/{a}/wam/pose' for a in ARMS]
+
+
+@pytest.fixture(scope='module')
+def publisher(tmp_path_factory):
+    """Both arms' joint states at 500 Hz (reliable) and poses at 50 Hz (best effort)."""
+    group = ProcessGroup(tmp_path_factory.mktemp('publisher'))
+    proc = start_publisher(group, '--rate', '500', '--pose-every', '10')
+    try:
+        yield proc
+    finally:
+        group.stop_all()
+
+
+def start_recorder(processes, out_dir: Path, wait: float = 3.0):
+    return processes.start('wam_dmp_node', 'recorder', ros_args=(
+        '-p', f'output_dir:={out_dir}', '-p', f'type_wait_timeout:={wait}'))
+
+
+def start_request(path: str = '', topics=()) -> StartRecording.Request:
+    return StartRecording.Request(path=path, topics=list(topics))
+
+
+def check_joint_states(messages, topic: str, arm: int) -> list:
+    """Every JointState equals what message k was published with; returns the ks in order."""
+    ks = []
+    for m in messages:
+        if m.topic != topic:
+            continue
+        k = int(m.message.header.frame_id)
+        position, velocity, effort = expected_values(k, arm)
+        assert list(m.message.position) == position
+        assert list(m.message.velocity) == velocity
+        assert list(m.message.effort) == effort
+        ks.append(k)
+    return ks
+
+
+def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp_path):
+    start_recorder(processes, tmp_path)
+    path = tmp_path / 'demo.mcap'
+    response = call(ros_node, StartRecording, '/recorder/start', start_request(str(path)))
+    assert response.success, response.message
+    assert response.path == str(path)
+    spin_for(ros_node, 1.5)
+    stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request())
+    assert stop.success and str(path) in stop.message
+    count = int(re.search(r'wrote (\d+) messages', stop.message).group(1))
+    assert count > 1000
+
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert set(schemas) == {'sensor_msgs/msg/JointState', 'geometry_msgs/msg/PoseStamped'}
+        assert all(s.encoding == 'ros2msg' for s in schemas.values())
+        channels = {c.topic: c for c in summary.channels.values()}
+        assert set(channels) == set(JS + POSE)
+        for topic, channel in channels.items():
+            assert channel.message_encoding == 'cdr'
+            offered = parse_qos_profiles(channel.metadata['offered_qos_profiles'])
+            expected = 'best_effort' if topic in POSE else 'reliable'
+            assert [q['reliability'] for q in offered] == [expected]
+            assert channel.metadata['topic_type_hash'].startswith('RIHS01_')
+        stats = summary.statistics
+        assert stats.message_count == count == sum(stats.channel_message_counts.values())
+        assert stats.message_start_time < stats.message_end_time
+        decoded = list(reader.iter_decoded_messages())
+    assert len(decoded) == count
+
+    messages = list(read_messages(path))
+    for a, topic in enumerate(JS):
+        ks = check_joint_states(messages, topic, a)
+        # 0 messages lost between the first and the last recorded one.
+        assert ks == list(range(ks[0], ks[0] + len(ks)))
+    for a, topic in enumerate(POSE):
+        poses = [m.message for m in messages if m.topic == topic]
+        assert poses
+        for pose in poses:
+            x, y, z = expected_pose(int(pose.header.frame_id), a)
+            assert (pose.pose.position.x, pose.pose.position.y, pose.pose.position.z) == (x, y, z)
+
+    with AnyReader([path]) as bag:
+        assert {c.topic: c.msgtype for c in bag.connections} == {
+            **{t: 'sensor_msgs/msg/JointState' for t in JS},
+            **{t: 'geometry_msgs/msg/PoseStamped' for t in POSE}}
+        seen = 0
+        for connection, _, raw in bag.messages():
+            msg = bag.deserialize(raw, connection.msgtype)
+            if connection.topic in JS:
+                k = int(msg.header.frame_id)
+                assert list(msg.position) == expected_values(k, JS.index(connection.topic))[0]
+            seen += 1
+    assert seen == count
+
+
+def test_bad_requests_get_success_false_and_node_keeps_serving(publisher, processes, ros_node,
+                                                               tmp_path):
+    start_recorder(processes, tmp_path, wait=0.5)
+    stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request())
+    assert not stop.success and 'not recording' in stop.message
+
+    unknown = call(ros_node, StartRecording, '/recorder/start',
+                   start_request(str(tmp_path / 'u.mcap'), ['/no/such/topic']))
+    assert not unknown.success and '/no/such/topic' in unknown.message
+    assert not (tmp_path / 'u.mcap').exists()
+
+    unwritable = call(ros_node, StartRecording, '/recorder/start',
+                      start_request('/proc/recorder_test/x.mcap', JS[:1]))
+    assert not unwritable.success and 'cannot write' in unwritable.message
+
+    existing = tmp_path / 'existing.mcap'
+    existing.write_bytes(b'precious')
+    refused = call(ros_node, StartRecording, '/recorder/start', start_request(str(existing)))
+    assert not refused.success and 'overwrite' in refused.message
+    assert existing.read_bytes() == b'precious'
+
+    first = call(ros_node, StartRecording, '/recorder/start', start_request())
+    assert first.success, first.message
+    assert Path(first.path).parent == tmp_path and first.path.endswith('.mcap')
+    again = call(ros_node, StartRecording, '/recorder/start', start_request())
+    assert not again.success and 'already recording' in again.message
+    spin_for(ros_node, 0.5)
+    stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request())
+    assert stop.success and first.path in stop.message
+    assert read_info(first.path).complete
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_signal_finishes_a_complete_file(publisher, processes, ros_node, tmp_path, sig):
+    proc = start_recorder(processes, tmp_path)
+    path = tmp_path / 'sig.mcap'
+    response = call(ros_node, StartRecording, '/recorder/start', start_request(str(path), JS))
+    assert response.success, response.message
+    spin_for(ros_node, 1.0)
+    assert processes.stop(proc, sig, timeout=10.0) == 0
+    info = read_info(path)
+    assert info.complete and info.profile == 'ros2'
+    assert all(info.message_counts[t] > 100 for t in JS)
+    messages = list(read_messages(path))
+    for a, topic in enumerate(JS):
+        ks = check_joint_states(messages, topic, a)
+        assert ks == list(range(ks[0], ks[0] + len(ks)))
+
+
+def test_sigkill_loses_at_most_the_last_second(publisher, processes, ros_node, tmp_path):
+    proc = start_recorder(processes, tmp_path)
+    path = tmp_path / 'killed.mcap'
+    response = call(ros_node, StartRecording, '/recorder/start', start_request(str(path), JS))
+    assert response.success, response.message
+    spin_for(ros_node, 2.5)
+    killed_at = time.time()
+    os.kill(proc.pid, signal.SIGKILL)
+    assert wait_until(lambda: proc.poll() is not None, 5.0)
+
+    info = read_info(path)
+    assert not info.complete
+    messages = list(read_messages(path))
+    for a, topic in enumerate(JS):
+        ks = check_joint_states(messages, topic, a)
+        assert ks == list(range(ks[0], ks[0] + len(ks)))
+        stamps = [m.message.header.stamp for m in messages if m.topic == topic]
+        newest = max(s.sec + s.nanosec * 1e-9 for s in stamps)
+        # Contiguous up to a message published within the last second before the kill:
+        # every older message was recovered.
+        assert newest >= killed_at - 1.0
