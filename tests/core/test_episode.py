@@ -221,3 +221,19 @@ def test_symmetric_learning_needs_fewer_rollouts():
     # A method that never gets there is counted at its whole budget: a lower bound on its true count.
     none = np.minimum(hits["none"], budget)
     assert np.median(hits["symmetry"]) <= 0.6 * np.median(none), hits
+
+
+def test_wam_learn_writes_one_curve_per_method(tmp_path, capsys):
+    from wam_dmp_node.learn_cli import main
+
+    out = tmp_path / "learn"
+    assert main(["--task", "via_point", "--algorithm", "reps", "--reduction", "none", "coordination",
+                 "--latent-dims", "2", "--updates", "3", "--rollouts", "10", "--seed", "1", "--out", str(out)]) == 0
+    csvs = sorted(p.name for p in out.glob("*.csv"))
+    assert csvs == ["via_point_reps_coordination_r2_seed1.csv", "via_point_reps_seed1.csv"]
+    assert [r.update for r in read_csv(out / csvs[0])] == [1, 2, 3]
+    assert (out / "via_point_seed1.png").stat().st_size > 10_000
+    err = capsys.readouterr().err
+    assert "\r" in err and "3/3" in err
+    assert main(["--task", "via_point", "--reduction", "symmetry", "--out", str(out)]) == 2
+    assert "two-arm task" in capsys.readouterr().err

@@ -10,21 +10,28 @@ thesis-style PNG and a summary JSON.
 
 from __future__ import annotations
 
-import argparse
-import itertools
-import json
-import sys
-import time
-from pathlib import Path
-from typing import Sequence, TextIO
+import os
 
-import numpy as np
-from scipy.interpolate import CubicSpline
+# The learner's matrices are tiny: multi-threaded BLAS only thrashes (benchmarks/bench_episode.py).
+# Effective when this module is the entry point, i.e. before numpy is first imported.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from .core.curves import plot_learning_curves, write_csv
-from .core.demonstration import Demonstration, from_positions
-from .core.episode import ALGORITHMS, REDUCTIONS, Episode, EpisodeConfig, UpdateRecord, load_checkpoint
-from .core.tasks import TASKS, get_task
+import argparse  # noqa: E402
+import itertools  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Sequence, TextIO  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.interpolate import CubicSpline  # noqa: E402
+
+from .core.curves import plot_learning_curves, write_csv  # noqa: E402
+from .core.demonstration import Demonstration, from_positions  # noqa: E402
+from .core.episode import ALGORITHMS, REDUCTIONS, Episode, EpisodeConfig, UpdateRecord, load_checkpoint  # noqa: E402
+from .core.tasks import TASKS, get_task  # noqa: E402
 
 DEMO_TOPIC = "/{arm}/wam/joint_states"
 

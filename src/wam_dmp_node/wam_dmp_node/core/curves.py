@@ -51,6 +51,22 @@ def threshold(demo_reward: float, best_reward: float, fraction: float = 0.9) -> 
     return demo_reward + fraction * (best_reward - demo_reward)
 
 
+def median_curve(runs: Sequence[Sequence[UpdateRecord]]) -> list[UpdateRecord]:
+    """Per-update median over seeds of every numeric field (runs of equal length), for plotting."""
+    if not runs or len({len(r) for r in runs}) != 1:
+        raise ValueError("need one or more runs of equal length")
+    out = []
+    for column in zip(*runs):
+        values = {}
+        for name in FIELDS:
+            col = np.array([getattr(r, name) for r in column], dtype=float)
+            values[name] = float(np.nanmedian(col)) if np.isfinite(col).any() else float("nan")
+        values.update(update=column[0].update, rollouts=column[0].rollouts, num_valid=int(values["num_valid"]),
+                      eta_at_bound=any(r.eta_at_bound for r in column))
+        out.append(UpdateRecord(**values))
+    return out
+
+
 def plot_learning_curves(
     curves: Mapping[str, Sequence[UpdateRecord]],
     path: str | Path,
