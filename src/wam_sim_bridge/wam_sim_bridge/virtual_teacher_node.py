@@ -112,8 +112,13 @@ class VirtualTeacherNode(Node):
         t = time.monotonic() - t0
         xt, vt = self.path.targets(t)
         x, v = flange_state(q, qd, self.bases[b])
-        f = spring_force(x, v, xt[b], vt[b], self.stiffness, self.damping)
-        stamp = self.get_clock().now().to_msg()
+        # The state is already `age` old when the force is computed (transport and queueing on a
+        # busy machine): act on its extrapolation, so the spring does not push on a stale pose.
+        now = self.get_clock().now()
+        age = min(max((now.nanoseconds - (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)) * 1e-9, 0.0), 0.05)
+        x_pred = x + v * age
+        f = spring_force(x_pred, v, xt[b], vt[b], self.stiffness, self.damping)
+        stamp = now.to_msg()
         w = WrenchStamped()
         w.header.stamp, w.header.frame_id = stamp, "world"
         w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(c) for c in f)
