@@ -85,9 +85,14 @@ def test_deterministic_for_a_seed():
     assert _strip(c.records) != _strip(a.records)
 
 
-@pytest.mark.parametrize("reduction,task", [("coordination", "via_point"), ("symmetry", "symmetric_via_points")])
-def test_checkpoint_resume_is_bit_identical(tmp_path, reduction, task):
-    cfg = EpisodeConfig(task=task, reduction=reduction, num_updates=6, rollouts_per_update=20, seed=11)
+@pytest.mark.parametrize("reduction,task,params", [
+    ("coordination", "via_point", {}),
+    ("symmetry", "symmetric_via_points", {}),
+    ("coordination", "midpoint_via_points", {"learners": ("left", "right")}),
+])
+def test_checkpoint_resume_is_bit_identical(tmp_path, reduction, task, params):
+    cfg = EpisodeConfig(task=task, reduction=reduction, num_updates=6, rollouts_per_update=20, seed=11,
+                        task_params=params)
     straight = Episode(cfg)
     straight.run()
     first = Episode(cfg)

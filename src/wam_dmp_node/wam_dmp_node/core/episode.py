@@ -107,7 +107,8 @@ class EpisodeConfig:
             regularization=float(d.regularization if self.regularization is None else self.regularization),
             center_forcing=bool(d.center_forcing if self.center_forcing is None else self.center_forcing),
             wmlps_beta=float(self.wmlps_beta or d.wmlps_beta),
-            task_params=dict(self.task_params),
+            # tuples as lists, so a configuration equals its JSON round trip (checkpoints)
+            task_params={k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()},
         )
         if resolved.rollouts_per_update < 2:
             raise ValueError(f"rollouts_per_update must be >= 2, got {resolved.rollouts_per_update}")
@@ -120,7 +121,7 @@ class EpisodeConfig:
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form (for checkpoints and result files)."""
         out = dataclasses.asdict(self)
-        out["task_params"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.task_params.items()}
+        out["task_params"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()}
         return out
 
     @property

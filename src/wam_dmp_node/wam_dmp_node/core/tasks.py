@@ -340,7 +340,7 @@ def get_task(name: str, config: str | os.PathLike | Mapping[str, Any] | None = N
     for key, value in overrides.items():
         if key in DEFAULT_FIELDS:
             merged[key] = value
-        elif key in params or key == "learners":
+        elif key in params:
             params[key] = value
         else:
             raise ValueError(f"task {name!r} has no parameter {key!r}; known: "
