@@ -94,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--center-forcing", action="store_true", default=None, help="centre F before the SVD (44)")
     p.add_argument("--learners", nargs="+", choices=("left", "right"), default=None,
                    help="midpoint_via_points: arms that learn")
+    p.add_argument("--leader", choices=("left", "right"), default="left", help="symmetry: the learned arm")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--demo", default="", help="MCAP recording with /<arm>/wam/joint_states (default: task demo)")
     p.add_argument("--demo-dt", type=float, default=0.01, help="resampling step of --demo, s")
@@ -133,7 +134,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     latent_dims=args.latent_dims if reduction != "none" else 0,
                     num_updates=args.updates, rollouts_per_update=args.rollouts, epsilon=args.epsilon,
                     sigma0_sq=args.sigma0_sq, sigma_f_sq=args.sigma_f_sq, sigma_f_decay=args.sigma_f_decay,
-                    center_forcing=args.center_forcing, seed=args.seed, task_params=task_params,
+                    center_forcing=args.center_forcing, leader=args.leader, seed=args.seed,
+                    task_params=task_params,
                 )
                 episodes.append(Episode(config, demonstrations=demos))
     except (ValueError, FileNotFoundError) as exc:
