@@ -104,8 +104,8 @@ class RecorderNode(Node):
             raise ValueError(f'flush_period must be in (0, 1] s, got {self.flush_period}')
 
         self._writer: Optional[McapRecordingWriter] = None
-        self._subscriptions: List[Any] = []
-        self._timers: List[Any] = []
+        self._recording_subscriptions: List[Any] = []
+        self._recording_timers: List[Any] = []
         self._use_clock = False
         self.create_service(StartRecording, '~/start', self._on_start)
         self.create_service(Trigger, '~/stop', self._on_stop)
@@ -134,7 +134,7 @@ class RecorderNode(Node):
             self.get_logger().error(response.message)
         else:
             response.success, response.path = True, str(path)
-            response.message = f'recording {len(self._subscriptions)} topics to {path}'
+            response.message = f'recording {len(self._recording_subscriptions)} topics to {path}'
         return response
 
     def _on_stop(self, request: Trigger.Request, response: Trigger.Response
@@ -225,10 +225,10 @@ class RecorderNode(Node):
             writer.close()
             raise
         self._writer = writer
-        self._subscriptions = subscriptions
-        self._timers = [self.create_timer(min(0.25, self.flush_period / 2.0), self._flush)]
+        self._recording_subscriptions = subscriptions
+        self._recording_timers = [self.create_timer(min(0.25, self.flush_period / 2.0), self._flush)]
         if self.report_period > 0.0:
-            self._timers.append(self.create_timer(self.report_period, self._report))
+            self._recording_timers.append(self.create_timer(self.report_period, self._report))
         self.get_logger().info(f'recording {", ".join(names)} to {path}')
         return path
 
@@ -260,11 +260,11 @@ class RecorderNode(Node):
         """Unsubscribe and finish the file; return a message naming it and the count."""
         if self._writer is None:
             raise ValueError('not recording')
-        for sub in self._subscriptions:
+        for sub in self._recording_subscriptions:
             self.destroy_subscription(sub)
-        for timer in self._timers:
+        for timer in self._recording_timers:
             self.destroy_timer(timer)
-        self._subscriptions, self._timers = [], []
+        self._recording_subscriptions, self._recording_timers = [], []
         writer, self._writer = self._writer, None
         counts = writer.close()
         total = sum(counts.values())

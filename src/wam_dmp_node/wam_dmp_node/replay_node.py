@@ -11,6 +11,7 @@ arms reproduce the demonstration.  The node exits when done unless ``loop`` is s
 
 from __future__ import annotations
 
+import gc
 import sys
 import threading
 import time
@@ -86,6 +87,10 @@ class ReplayNode(Node):
             description='recorded topics to replay (empty = all)')).value or []
         self.wait_for_subscribers = float(p('wait_for_subscribers', 2.0, ParameterDescriptor(
             description='seconds to wait for a subscriber on each output topic')).value)
+        self.delay = float(p('delay', 1.0, ParameterDescriptor(
+            description='pause after the subscribers appear, before playing (s); lets the '
+                        'subscribers finish matching so the first messages are not lost'))
+            .value)
         self.queue_depth = int(p('queue_depth', 100, ParameterDescriptor(
             description='publisher history depth')).value)
         self.arms = list(p('arms', ['left', 'right'], ParameterDescriptor(
@@ -104,6 +109,8 @@ class ReplayNode(Node):
             raise ValueError(f'start_offset must be >= 0, got {self.start_offset}')
         if self.mode not in MODES:
             raise ValueError(f'mode must be one of {MODES}, got {self.mode!r}')
+        if self.delay < 0.0:
+            raise ValueError(f'delay must be >= 0, got {self.delay}')
         if not self.trajectory_dt > 0.0:
             raise ValueError(f'trajectory_dt must be positive, got {self.trajectory_dt}')
         self.remap = parse_remap(list(remap))
@@ -147,15 +154,16 @@ class ReplayNode(Node):
         missing = [pub.topic_name for pub in publishers if pub.get_subscription_count() == 0]
         if missing:
             self.get_logger().warning(f'no subscriber yet on {", ".join(missing)}')
+        self._sleep_until(time.monotonic() + self.delay)
 
     def _sleep_until(self, deadline: float) -> bool:
         """Sleep until the monotonic ``deadline``; False when asked to stop."""
-        while True:
+        while not self._stop.is_set():
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
-                return not self._stop.is_set()
-            if self._stop.wait(min(remaining, 0.1)):
-                return False
+                return True
+            time.sleep(min(remaining, 0.05))
+        return False
 
     def stop(self) -> None:
         self._stop.set()
@@ -168,8 +176,8 @@ class ReplayNode(Node):
             raise ValueError(f'{self.file} holds no messages on {self.topics}')
         messages.sort(key=lambda m: m.log_time)
         first = messages[0].log_time + int(round(self.start_offset * 1e9))
-        self._schedule: List[Tuple[float, int, bytes]] = []
-        self._publishers = {}
+        self._play_schedule: List[Tuple[float, int, bytes]] = []
+        self._topic_publishers = {}
         for topic in self.topics:
             channel = self.info.channels[topic]
             profiles = channel.qos_profiles
@@ -179,23 +187,25 @@ class ReplayNode(Node):
                     profiles[0]['reliability'])
                 qos.durability = QoSDurabilityPolicy.get_from_short_key(
                     profiles[0]['durability'])
-            self._publishers[topic] = self.create_publisher(
+            self._topic_publishers[topic] = self.create_publisher(
                 message_class(channel.type_name), self._out(topic), qos)
         index = {t: i for i, t in enumerate(self.topics)}
-        self._pub_list = [self._publishers[t] for t in self.topics]
+        self._pub_list = [self._topic_publishers[t] for t in self.topics]
         for m in messages:
             if m.log_time >= first:
-                self._schedule.append(((m.log_time - first) * 1e-9, index[m.topic], m.data))
-        if not self._schedule:
+                self._play_schedule.append(((m.log_time - first) * 1e-9, index[m.topic], m.data))
+        if not self._play_schedule:
             raise ValueError(f'start_offset {self.start_offset} s is past the recording end')
-        self.get_logger().info(f'replaying {len(self._schedule)} messages of {self.file} at '
+        self.get_logger().info(f'replaying {len(self._play_schedule)} messages of {self.file} at '
                                f'rate {self.rate:g}')
 
     def _play_topics(self) -> None:
         self._await_subscribers(self._pub_list)
+        # The schedule is long-lived: keep the cyclic collector from pausing playback on it.
+        gc.freeze()
         while not self._stop.is_set():
             start = time.monotonic() + 0.01
-            for offset, pub_index, data in self._schedule:
+            for offset, pub_index, data in self._play_schedule:
                 if not self._sleep_until(start + offset / self.rate):
                     return
                 self._pub_list[pub_index].publish(data)
@@ -205,7 +215,7 @@ class ReplayNode(Node):
     # ------------------------------------------------------------------ trajectory mode
     def _prepare_trajectories(self) -> None:
         self._demos = {}
-        self._commands = {}
+        self._command_publishers = {}
         self._measured: Dict[str, Optional[np.ndarray]] = {}
         for arm in self.arms:
             topic = f'/{arm}/wam/joint_states'
@@ -219,7 +229,7 @@ class ReplayNode(Node):
             qd = np.gradient(q, t, axis=0) if qd is None else qd[keep]
             idx = subsample_indices(t, self.trajectory_dt * self.rate)
             self._demos[arm] = (t[idx] / self.rate, q[idx], qd[idx] * self.rate, names)
-            self._commands[arm] = self.create_publisher(
+            self._command_publishers[arm] = self.create_publisher(
                 JointTrajectory, self._out(f'/{arm}/wam/joint_trajectory'), 10)
             self._measured[arm] = None
             self.create_subscription(JointState, topic, self._state_callback(arm, names), 10)
@@ -249,14 +259,14 @@ class ReplayNode(Node):
         return JointTrajectory(joint_names=list(names), points=points)
 
     def _play_trajectories(self) -> None:
-        self._await_subscribers(list(self._commands.values()))
+        self._await_subscribers(list(self._command_publishers.values()))
         while not self._stop.is_set():
             deadline = time.monotonic() + self.wait_for_subscribers
             while (any(v is None for v in self._measured.values())
                    and time.monotonic() < deadline and not self._stop.is_set()):
                 time.sleep(0.02)
             longest = 0.0
-            for arm, pub in self._commands.items():
+            for arm, pub in self._command_publishers.items():
                 measured = self._measured[arm]
                 if measured is None:
                     self.get_logger().warning(f'no {arm} joint state; sending the demonstration '
@@ -265,7 +275,7 @@ class ReplayNode(Node):
                 end = msg.points[-1].time_from_start
                 longest = max(longest, end.sec + end.nanosec * 1e-9)
                 pub.publish(msg)
-            self.get_logger().info(f'sent the demonstration to {", ".join(self._commands)} '
+            self.get_logger().info(f'sent the demonstration to {", ".join(self._command_publishers)} '
                                    f'({longest:.2f} s)')
             if not self._sleep_until(time.monotonic() + longest + 0.5) or not self.loop:
                 return
