@@ -172,7 +172,8 @@ def targets(results: dict) -> dict:
     mid = results.get("midpoint_via_points")
     if mid:
         r = _median_hits(mid, "reps")
-        best = min((m for m in mid["methods"] if m.startswith("reps+")), key=lambda m: _median_hits(mid, m))
+        best = min((m for m in mid["methods"] if m.startswith("reps+")),
+                   key=lambda m: (_median_hits(mid, m), -mid["methods"][m]["rollouts_to_threshold"]["reached"]))
         ratio = _median_hits(mid, best) / r
         out[f"midpoint_via_points: {best} / reps"] = {"ratio": ratio, "target": "<= 0.5", "met": ratio <= 0.5}
     sym = results.get("symmetric_via_points")
