@@ -40,10 +40,11 @@ class LearnerClient:
     def start(self, **fields) -> StartEpisode.Response:
         return self.call('start', StartEpisode.Request(**fields))
 
-    def wait_result(self, episode_id: str, timeout: float):
-        found = lambda: [r for r in self.results if r.episode_id == episode_id]  # noqa: E731
+    def wait_result(self, episode_id: str, timeout: float, seen: int = 0):
+        """The next result of episode_id after the `seen` ones already received (a resumed episode keeps its id)."""
+        found = lambda: [r for r in self.results if r.episode_id == episode_id][seen:]  # noqa: E731
         assert wait_until(lambda: bool(found()), timeout, self.spin), f'no result for {episode_id}'
-        return found()[-1]
+        return found()[0]
 
     def updates(self, episode_id: str) -> list:
         return [p for p in self.progress if p.episode_id == episode_id and p.update > 0

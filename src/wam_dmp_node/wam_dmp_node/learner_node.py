@@ -228,7 +228,6 @@ class LearnerNode(Node):
             message = f'{message}; writing the episode files failed: {error}'
             summary = {'rollouts_done': episode.records[-1].rollouts if episode.records else 0}
         last = episode.records[-1] if episode.records else None
-        self._publish_progress(running, last, state, message)
         result = EpisodeResult()
         result.stamp = self.get_clock().now().to_msg()
         result.episode_id, result.state, result.message = running.episode_id, state, message
@@ -243,11 +242,12 @@ class LearnerNode(Node):
         result.output_dir = str(running.folder.folder.resolve())
         result.learned_arms = list(learned)
         result.learned = [parameters_to_msg(p) for p in learned.values()]
+        with self._lock:  # free before announcing: whoever reads the result may start the next episode
+            self._running = None
+        self._publish_progress(running, last, state, message)
         self.result_pub.publish(result)
         self.get_logger().info(f'episode {running.episode_id} {state}: {message}; '
                                f'reward {result.initial_reward:.5g} -> {result.final_reward:.5g}')
-        with self._lock:
-            self._running = None
 
     def _publish_progress(self, running: _Running, record: UpdateRecord | None, state: str, message: str) -> None:
         msg = EpisodeProgress()

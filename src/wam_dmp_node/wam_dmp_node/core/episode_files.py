@@ -75,8 +75,12 @@ class EpisodeFolder:
                                  title=f'{episode.config.task} ({episode.config.method})')
         (self.folder / 'learned_parameters.json').write_text(json.dumps(
             {arm: parameter_dict(p) for arm, p in learned.items()}, indent=2))
-        write_motion_mcap(self.folder / 'learned_motion.mcap', episode.model.dt,
-                          episode.mean_trajectories(), executed)
+        # A resumed episode replaces the motion of its earlier, interrupted run, atomically.
+        motion = self.folder / 'learned_motion.mcap'
+        partial = motion.with_name(motion.name + '.partial')
+        partial.unlink(missing_ok=True)
+        write_motion_mcap(partial, episode.model.dt, episode.mean_trajectories(), executed)
+        partial.replace(motion)
         result = {'state': state, 'message': message, 'updates_done': len(episode.records),
                   'rollouts_done': episode.records[-1].rollouts if episode.records else 0,
                   'initial_reward': episode.initial_reward,

@@ -1,0 +1,89 @@
+"""The learner on the sim backend (batches through the sim bridge) and on the robot backend against
+the sim bridge's live arms; a dead bridge fails the episode with its checkpoint, which resumes."""
+import json
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from demo_files import write_slow_demo
+from learner_client import LearnerClient
+from ros_harness import wait_until
+
+NAMES = {arm: [f'wam_j{i}' for i in range(1, 8)] for arm in ('left', 'right')}
+TOPICS = {arm: f'/{arm}/wam/joint_states' for arm in ('left', 'right')}
+
+
+@pytest.fixture
+def cell(ros_node, processes, tmp_path):
+    bridge = processes.start('wam_sim_bridge', 'sim_bridge')
+    # File demonstrations are played three times slower than the tasks' 1 s synthetic ones (which exceed the
+    # WAM velocity limits the bridge enforces) and resampled at 0.03 s: the same 100 samples per motion.
+    learner_proc = processes.start('wam_dmp_node', 'learner', ros_args=(
+        '-p', f'output_dir:={tmp_path / "episodes"}', '-p', 'execute_timeout:=20.0', '-p', 'demo_dt:=0.03'))
+    learner = LearnerClient(ros_node)
+    assert learner.wait_ready(), processes.log(learner_proc)
+    return learner, bridge, learner_proc
+
+
+def test_sim_backend_episode(cell, processes, tmp_path):
+    learner, bridge, learner_proc = cell
+    demo = tmp_path / 'demo.mcap'
+    write_slow_demo(demo, 'symmetric_via_points', stretch=3.0, topics=TOPICS, joint_names=NAMES)
+    response = learner.start(task='symmetric_via_points', demo_file=str(demo), reduction='symmetry',
+                             backend='sim', num_updates=2, rollouts_per_update=6, seed=3)
+    assert response.accepted, response.message
+    result = learner.wait_result(response.episode_id, 240.0)
+    assert result.state == 'succeeded', f'{result.message}\n{processes.log(learner_proc)}\n{processes.log(bridge)}'
+    assert [p.update for p in learner.updates(response.episode_id)] == [1, 2]
+    assert np.all(np.isfinite(result.mean_rewards))
+    folder = Path(result.output_dir)
+    for name in ('config.json', 'checkpoint.npz', 'progress.csv', 'learning_curve.png',
+                 'learned_parameters.json', 'learned_motion.mcap', 'result.json'):
+        assert (folder / name).is_file(), name
+
+
+def test_robot_backend_against_the_sim_bridge(cell, processes, tmp_path):
+    learner, bridge, learner_proc = cell
+    demo = tmp_path / 'demo.mcap'
+    write_slow_demo(demo, 'via_point', stretch=4.0, topics={'left': TOPICS['left']}, joint_names=NAMES)
+    response = learner.start(task='via_point', demo_file=str(demo), backend='robot', num_updates=1,
+                             rollouts_per_update=2, seed=4)
+    assert response.accepted, response.message
+    result = learner.wait_result(response.episode_id, 180.0)
+    assert result.state == 'succeeded', f'{result.message}\n{processes.log(learner_proc)}\n{processes.log(bridge)}'
+    assert np.isfinite(result.final_reward)
+
+
+def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, processes, tmp_path):
+    learner, bridge, learner_proc = cell
+    demo = tmp_path / 'demo.mcap'
+    write_slow_demo(demo, 'via_point', stretch=4.0, topics={'left': TOPICS['left']}, joint_names=NAMES)
+    response = learner.start(task='via_point', demo_file=str(demo), backend='sim', num_updates=12,
+                             rollouts_per_update=4, seed=5)
+    assert response.accepted, response.message
+    assert wait_until(lambda: len(learner.updates(response.episode_id)) >= 2, 120.0, learner.spin)
+    bridge.send_signal(signal.SIGKILL)
+    killed = time.monotonic()
+    result = learner.wait_result(response.episode_id, 60.0)
+    bound = time.monotonic() - killed
+    assert result.state == 'failed' and 'checkpoint kept' in result.message
+    assert bound < 30.0, f'the failure took {bound:.1f} s (execute_timeout 20 s)'
+    done = result.updates_done
+    assert 2 <= done < 12
+    folder = Path(result.output_dir)
+    assert (folder / 'checkpoint.npz').is_file()
+    # A killed process leaves no goodbye: wait until discovery has dropped it before its successor starts.
+    gone = lambda: 'sim_bridge' not in {n for n, _ in learner.node.get_node_names_and_namespaces()}  # noqa: E731
+    assert wait_until(gone, 60.0, learner.spin), 'the killed bridge never left the graph'
+    bridge = processes.start('wam_sim_bridge', 'sim_bridge')
+    resumed = learner.start(resume_from=str(folder), backend='sim')
+    assert resumed.accepted, resumed.message
+    assert resumed.episode_id == response.episode_id
+    final = learner.wait_result(resumed.episode_id, 400.0, seen=1)
+    assert final.state == 'succeeded' and final.message == 'finished', f'{final.message}\n{processes.log(learner_proc)}\n{processes.log(bridge)}'
+    assert final.updates_done == 12, (final.message, [(r.state, r.updates_done) for r in learner.results])
+    np.testing.assert_allclose(final.mean_rewards[:done], result.mean_rewards, atol=1e-12)
+    assert json.loads((folder / 'result.json').read_text())['updates_done'] == 12
