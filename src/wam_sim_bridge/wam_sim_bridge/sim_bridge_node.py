@@ -35,6 +35,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
@@ -91,27 +92,37 @@ class SimBridgeNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_bridge")
-        p = self.declare_parameter
-        self.arm_names = list(p("arms", list(ARMS)).value)
-        namespaces = list(p("namespaces", [f"/{a}/wam" for a in self.arm_names]).value)
-        self.rate = float(p("publish_rate", 500.0).value)
-        physics_rate = float(p("physics_rate", 1000.0).value)
-        self.use_sim_clock = bool(p("use_sim_clock", False).value)
-        gui = bool(p("gui", False).value)
+        p = self._param
+        self.arm_names = list(p("arms", list(ARMS), "arms in the cell, names from core.world.ARMS"))
+        namespaces = list(p("namespaces", [f"/{a}/wam" for a in self.arm_names], "driver namespace of each arm"))
+        self.rate = float(p("publish_rate", 500.0, "control and joint_states/pose publish rate (Hz)"))
+        physics_rate = float(p("physics_rate", 1000.0, "physics step rate (Hz), >= publish_rate"))
+        self.use_sim_clock = bool(p("use_sim_clock", False, "stamp with simulation time and publish /clock"))
+        gui = bool(p("gui", False, "open the PyBullet GUI"))
         cell = kin.Cell(
-            l1=float(p("cell_l1", 0.985).value),
-            l2=float(p("cell_l2", 0.0).value),
-            l3=float(p("cell_l3", 0.0).value),
-            theta=float(p("cell_theta", 0.0).value),
+            l1=float(p("cell_l1", 0.985, "right base x in the left base frame (m), SPEC 3.2")),
+            l2=float(p("cell_l2", 0.0, "right base y in the left base frame (m)")),
+            l3=float(p("cell_l3", 0.0, "right base z in the left base frame (m)")),
+            theta=float(p("cell_theta", 0.0, "right base rotation about z (rad)")),
         )
-        initial = [float(x) for x in p("initial_positions", default_start().tolist()).value]
-        self.start_tolerance = float(p("start_tolerance", 0.05).value)
-        self.home_speed = float(p("home_speed_fraction", 0.5).value)
-        self.status_rate = float(p("status_rate", 50.0).value)
-        self.force_timeout = float(p("teacher_force_timeout", 0.1).value)
-        self.max_force = float(p("teacher_max_force", 300.0).value)
-        self.rollout_timeout = float(p("rollout_timeout", 600.0).value)
-        use_worker = bool(p("rollout_worker_process", True).value)
+        initial = [float(x) for x in p(
+            "initial_positions", default_start().tolist(), "start joint positions (rad): 7, or 7 per arm"
+        )]
+        self.start_tolerance = float(p(
+            "start_tolerance", 0.05, "largest joint gap between measured pose and first trajectory point (rad)"
+        ))
+        self.home_speed = float(p(
+            "home_speed_fraction", 0.5, "go_home peak joint speed as a fraction of the velocity limits"
+        ))
+        self.status_rate = float(p("status_rate", 50.0, "move_is_done publish rate (Hz)"))
+        self.force_timeout = float(p(
+            "teacher_force_timeout", 0.1, "a teacher wrench is applied this long after its message (s)"
+        ))
+        self.max_force = float(p("teacher_max_force", 300.0, "teacher force norm is clipped to this (N)"))
+        self.rollout_timeout = float(p("rollout_timeout", 600.0, "longest wait for one execute_rollouts batch (s)"))
+        use_worker = bool(p(
+            "rollout_worker_process", True, "run batch rollouts in a child process (false: in this process)"
+        ))
         if len(namespaces) != len(self.arm_names) or self.rate <= 0 or physics_rate < self.rate:
             raise ValueError("need one namespace per arm and 0 < publish_rate <= physics_rate")
         substeps = max(1, int(round(physics_rate / self.rate)))
@@ -170,6 +181,9 @@ class SimBridgeNode(Node):
             f"sim_bridge: arms {self.arm_names} in {namespaces}, {self.rate:g} Hz loop, physics "
             f"{physics_rate:g} Hz, sim clock {'on' if self.use_sim_clock else 'off'}"
         )
+
+    def _param(self, name: str, default, description: str):
+        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
     # --- model -------------------------------------------------------------------------------
 

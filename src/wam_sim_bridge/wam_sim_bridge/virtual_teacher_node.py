@@ -24,6 +24,7 @@ import time
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PointStamped, WrenchStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
@@ -46,28 +47,32 @@ class VirtualTeacherNode(Node):
 
     def __init__(self) -> None:
         super().__init__("virtual_teacher")
-        p = self.declare_parameter
-        namespaces = list(p("namespaces", [f"/{a}/wam" for a in ARMS]).value)
+        p = self._param
+        namespaces = list(p("namespaces", [f"/{a}/wam" for a in ARMS], "driver namespaces of the left and right arm"))
         cell = kin.Cell(
-            l1=float(p("cell_l1", 0.985).value),
-            l2=float(p("cell_l2", 0.0).value),
-            l3=float(p("cell_l3", 0.0).value),
-            theta=float(p("cell_theta", 0.0).value),
+            l1=float(p("cell_l1", 0.985, "right base x in the left base frame (m), SPEC 3.2")),
+            l2=float(p("cell_l2", 0.0, "right base y in the left base frame (m)")),
+            l3=float(p("cell_l3", 0.0, "right base z in the left base frame (m)")),
+            theta=float(p("cell_theta", 0.0, "right base rotation about z (rad)")),
         )
         self.path = MirrorPath(
-            left_start=np.array(p("left_start", [0.2, 0.5, 0.05]).value, float),
-            left_end=np.array(p("left_end", [0.36, 0.6, 0.3]).value, float),
-            arc_height=float(p("arc_height", 0.12).value),
-            duration=float(p("duration", 6.0).value),
+            left_start=np.array(p("left_start", [0.2, 0.5, 0.05], "left hand path start, world frame (m)"), float),
+            left_end=np.array(p("left_end", [0.36, 0.6, 0.3], "left hand path end, world frame (m)"), float),
+            arc_height=float(p("arc_height", 0.12, "height of the vertical arc over the straight line (m)")),
+            duration=float(p("duration", 6.0, "time to guide the hands along the path (s)")),
             cell=cell,
         )
-        self.seed = np.array(p("ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0]).value, float)
-        self.stiffness = float(p("stiffness", 300.0).value)
-        self.damping = float(p("damping", 10.0).value)
-        self.prepare_speed = float(p("prepare_speed_fraction", 0.3).value)
-        self.settle = float(p("settle_time", 0.5).value)
-        self.hold_at_end = bool(p("hold_at_end", True).value)
-        self.timeout = float(p("timeout", 60.0).value)
+        self.seed = np.array(p(
+            "ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0], "left arm IK seed and rest pose for the path start (rad)"
+        ), float)
+        self.stiffness = float(p("stiffness", 300.0, "spring toward the moving target (N/m)"))
+        self.damping = float(p("damping", 10.0, "damper toward the target velocity (N s/m)"))
+        self.prepare_speed = float(p(
+            "prepare_speed_fraction", 0.3, "peak joint speed of the move to the path start, fraction of the limits"
+        ))
+        self.settle = float(p("settle_time", 0.5, "keep pulling toward the path end this long after it (s)"))
+        self.hold_at_end = bool(p("hold_at_end", True, "hold the measured pose (hold_joint_pos true) at the end"))
+        self.timeout = float(p("timeout", 60.0, "longest wait for both arms' joint_states (s)"))
         self.bases = [cell.base(a) for a in ARMS]
         self._lock = threading.Lock()
         self._q: list[np.ndarray | None] = [None, None]
@@ -94,6 +99,9 @@ class VirtualTeacherNode(Node):
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._script, name="teacher_script", daemon=True)
         self._thread.start()
+
+    def _param(self, name: str, default, description: str):
+        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
     # --- joint states -> spring forces ---------------------------------------------------
 
