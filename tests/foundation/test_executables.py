@@ -4,6 +4,7 @@ import signal
 import pytest
 
 from ros_harness import wait_until
+from wam_dmp_node.core.mcap_io import McapRecordingWriter
 
 NODES = [
     ('wam_dmp_node', 'dmp', 'dmp'),
@@ -19,10 +20,22 @@ def _node_names(node) -> set:
     return {name for name, _ in node.get_node_names_and_namespaces()}
 
 
+def _arguments(executable: str, tmp_path) -> tuple:
+    """What an executable needs to run at all: replay needs a file (it loops over it here)."""
+    if executable != 'replay':
+        return ()
+    recording = tmp_path / 'one.mcap'
+    with McapRecordingWriter(recording) as writer:
+        writer.add_topic('/replayed', 'std_msgs/msg/String')
+        for i in range(3):
+            writer.write_message('/replayed', {'data': f'message {i}'}, log_time_ns=1 + i * 100_000_000)
+    return ('-p', f'file:={recording}', '-p', 'loop:=true')
+
+
 @pytest.mark.parametrize('package,executable,node_name', NODES)
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_node_starts_and_exits_cleanly(ros_node, processes, package, executable, node_name, sig):
-    proc = processes.start(package, executable)
+def test_node_starts_and_exits_cleanly(ros_node, processes, tmp_path, package, executable, node_name, sig):
+    proc = processes.start(package, executable, ros_args=_arguments(executable, tmp_path))
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.1)  # noqa: E731
     seen = wait_until(lambda: node_name in _node_names(ros_node) or proc.poll() is not None, 30.0, spin)
     assert seen and proc.poll() is None, f'{executable} exited early:\n{processes.log(proc)}'
@@ -31,6 +44,17 @@ def test_node_starts_and_exits_cleanly(ros_node, processes, package, executable,
     assert code == 0, f'{executable} exit code {code} on {sig!r}:\n{processes.log(proc)}'
 
 
-def test_cell_launcher_starts_and_exits_cleanly(processes):
-    proc = processes.start('wam_bringup', 'cell', '--help')
-    assert proc.wait(timeout=30) == 0, processes.log(proc)
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_cell_launcher_starts_its_graph_and_exits_cleanly(ros_node, processes, sig):
+    proc = processes.start('wam_bringup', 'cell', 'sim', '--only', 'dmp', '--only', 'learner')
+    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.1)  # noqa: E731
+    assert wait_until(lambda: {'dmp', 'learner'} <= _node_names(ros_node), 30.0, spin), processes.log(proc)
+    assert processes.stop(proc, sig=sig, timeout=15.0) == 0, processes.log(proc)
+    assert wait_until(lambda: not {'dmp', 'learner'} & _node_names(ros_node), 30.0, spin), \
+        f'cell left nodes running:\n{processes.log(proc)}'
+
+
+def test_replay_without_a_file_is_refused_with_a_message(processes):
+    proc = processes.start('wam_dmp_node', 'replay')
+    assert proc.wait(timeout=30) != 0
+    assert "'file' is required" in processes.log(proc)

@@ -146,7 +146,7 @@ def _resample(ticks: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.nd
 
 def _worker_main(conn, world_kwargs: dict) -> None:
     """Rollout worker process: owns a RolloutEngine, serves batches over a pipe."""
-    os.nice(5)  # the live cell's loop keeps priority on a busy machine
+    os.nice(19)  # the live cell's 500 Hz loop keeps priority on a busy machine
     engine = RolloutEngine(**world_kwargs)
     try:
         while True:

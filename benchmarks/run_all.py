@@ -1,0 +1,142 @@
+"""`make bench`: every benchmark of SPEC 12, each against its baseline in the same run.
+
+Each benchmark runs as its own process (so one cannot slow or break another) and writes
+its JSON to benchmarks/results/; this script then writes benchmarks/results/summary.json
+and summary.md: the machine, versions, date, and one row per SPEC 12 target with the
+measured figure, the baseline's figure and whether the target is met.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / 'results'
+BENCHMARKS = [  # script, arguments
+    ('bench_dmp_rollouts.py', []),
+    ('bench_episode.py', []),
+    ('bench_sim_rollouts.py', []),
+    ('bench_joint_state_rate.py', ['--seconds', '10']),
+    ('bench_joint_state_rate.py', ['--seconds', '10', '--with-rollouts']),
+    ('bench_recorder.py', ['--duration', '60']),
+    ('bench_efficiency.py', []),
+]
+
+
+def machine() -> dict:
+    cpu = next((line.split(':', 1)[1].strip() for line in Path('/proc/cpuinfo').read_text().splitlines()
+                if line.startswith('model name')), platform.processor())
+    versions = {name: metadata.version(name) for name in
+                ('numpy', 'scipy', 'pybullet', 'mcap', 'cma', 'movement_primitives', 'ros-jazzy-rclpy')}
+    return {'date': time.strftime('%Y-%m-%d %H:%M:%S %Z'), 'cpu': cpu, 'cores': os.cpu_count(),
+            'python': platform.python_version(), 'platform': platform.platform(), 'versions': versions}
+
+
+def load(name: str) -> dict:
+    path = RESULTS / name
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def rows() -> list[dict]:
+    """SPEC 12 rows from the benchmarks' JSON files."""
+    out = []
+    dmp = load('dmp_rollouts.json')
+    if dmp:
+        out.append(dict(what='batch DMP rollouts (K=75, d=7, Nf=10, Nt=100)', target='≥ 50× faster',
+                        measured=f'{dmp["ours_integrate_ms"]:.2f} ms',
+                        baseline=f'movement_primitives {dmp["movement_primitives_ms"]:.0f} ms',
+                        ratio=f'{dmp["speedup"]:.0f}×', met=dmp['speedup'] >= 50))
+    episode = load('episode.json')
+    if episode:
+        for setting, label in (('blas_single_thread', 'single-thread BLAS'), ('blas_default_threads', 'default BLAS')):
+            methods = episode.get(setting, {}).get('methods', {})
+            for method, figures in methods.items():
+                seconds = figures.get('best_s', figures.get('seconds'))
+                out.append(dict(what=f'thesis episode 100×75 via_point, {method}, {label}', target='< 1 s',
+                                measured=f'{seconds:.2f} s', baseline='1 s target', ratio=f'{seconds:.2f}',
+                                met=seconds < 1.0))
+    sim = load('sim_rollouts.json')
+    if sim:
+        out.append(dict(what='sim fast rollouts, 75 × 1 s two-arm', target='≥ 0.8 of bare stepSimulation',
+                        measured=f'{sim["engine_physics_steps_per_s"]:.0f} steps/s',
+                        baseline=f'bare {sim["bare_physics_steps_per_s"]:.0f} steps/s',
+                        ratio=f'{sim["ratio"]:.2f}', met=sim['ratio'] >= 0.8))
+    for name, label in (('joint_state_rate.json', 'idle'), ('joint_state_rate_with_rollouts.json',
+                                                            'while rollout batches run')):
+        rate = load(name)
+        if rate:
+            worst = min(rate['rates_hz'].values())
+            out.append(dict(what=f'live joint_states rate per arm, {label}', target='500 Hz ± 1 %',
+                            measured=', '.join(f'{a} {r:.1f} Hz' for a, r in rate['rates_hz'].items()),
+                            baseline='500 Hz', ratio=f'{worst / 500:.3f}', met=bool(rate['within_1_percent'])))
+    recorder = load('recorder.json')
+    if recorder:
+        lost = sum(recorder['lost'].values())
+        out.append(dict(what=f'recorder, 2 × {recorder["rate_hz"]:.0f} Hz JointState for {recorder["duration_s"]:.0f} s',
+                        target='0 lost', measured=f'{lost} lost of {sum(recorder["published"].values())}',
+                        baseline=f'{recorder["recorder_cpu_percent_of_one_core"]:.0f} % of a core',
+                        ratio='-', met=lost == 0))
+    efficiency = load('efficiency.json')
+    for label, target in efficiency.get('targets', {}).items():
+        task, _, methods = label.partition(': ')
+        ours, _, peer = methods.partition(' / ')
+        by_name = efficiency.get(task, {}).get('methods', {})
+        out.append(dict(what=f'rollouts to threshold, {task}: {ours} vs {peer} (median of 10 seeds)',
+                        target=str(target.get('target')), measured=_median_rollouts(by_name, ours),
+                        baseline=_median_rollouts(by_name, peer), ratio=f'{target["ratio"]:.2f}',
+                        met=bool(target['met'])))
+    return out
+
+
+def _median_rollouts(methods: dict, short: str) -> str:
+    """'1425 (10/10 reached)' for the method whose name matches the short label."""
+    name = short if short in methods else next((n for n in methods if short in n), None)
+    if name is None:
+        return short
+    figures = methods[name]['rollouts_to_threshold']
+    median = figures['median']
+    shown = 'not reached' if median is None else f'{median:.0f}'
+    return f'{name}: {shown} ({figures["reached"]}/{len(figures["per_seed"])} reached)'
+
+
+def markdown(info: dict, table: list[dict], timings: dict) -> str:
+    lines = ['# Benchmark results', '', f'{info["date"]}, {info["cpu"]} ({info["cores"]} cores), '
+             f'Python {info["python"]}', '',
+             'Versions: ' + ', '.join(f'{k} {v}' for k, v in info['versions'].items()), '',
+             '| what | target | measured | baseline | ratio | met |', '|---|---|---|---|---|---|']
+    for row in table:
+        lines.append(f'| {row["what"]} | {row["target"]} | {row["measured"]} | {row["baseline"]} | '
+                     f'{row["ratio"]} | {"yes" if row["met"] else "**missed**"} |')
+    lines += ['', 'Wall time per benchmark: ' + ', '.join(f'{k} {v:.0f} s' for k, v in timings.items()), '']
+    return '\n'.join(lines)
+
+
+def main() -> int:
+    RESULTS.mkdir(exist_ok=True)
+    timings, failures = {}, []
+    for script, args in BENCHMARKS:
+        label = ' '.join([script, *args])
+        print(f'== {label}', flush=True)
+        start = time.monotonic()
+        code = subprocess.call([sys.executable, str(HERE / script), *args], cwd=HERE.parent)
+        timings[label] = time.monotonic() - start
+        if code != 0:
+            failures.append(f'{label} (exit {code})')
+    info, table = machine(), rows()
+    (RESULTS / 'summary.json').write_text(json.dumps({'machine': info, 'rows': table, 'timings_s': timings,
+                                                      'failures': failures}, indent=2))
+    (RESULTS / 'summary.md').write_text(markdown(info, table, timings))
+    print(markdown(info, table, timings))
+    if failures:
+        print('benchmarks that failed: ' + ', '.join(failures), file=sys.stderr)
+    return 1 if failures else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,262 @@
+"""`make demo`: the whole pipeline on the simulated cell, end to end (SPEC 13).
+
+1. start the `sim` profile headless (sim bridge, dmp, learner, recorder);
+2. the virtual teacher guides both arms in free drive along a two-hand lift, mirror
+   symmetric about the cell plane, while the recorder writes it to MCAP;
+3. /dmp/fit_demonstration fits DMPs to each arm's recording;
+4. /learner/start_episode learns symmetric_via_points from that recording with
+   REPS + coordination matrix + symmetry on the sim backend (rollouts executed in
+   PyBullet), and, for comparison on the same demonstration, with no reduction,
+   coordination only and symmetry on the kinematic backend;
+5. results/: the demonstration and learned-motion MCAP files, learning curves, the
+   3-D picture of both hands with the fitted mirror plane, summary.md.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+TEACHER = {  # the symmetric_via_points demonstration's left-hand lift, played by a person's hands
+    'left_start': [0.246, 0.55, -0.05], 'left_end': [0.211, 0.579, 0.413], 'arc_height': 0.03,
+    'duration': 6.0,
+}
+SAMPLES = 100        # the demonstration is resampled to the task's 100 steps (via-points at 25/50/75)
+SIM_EPISODE = {'num_updates': 15, 'rollouts_per_update': 24}
+REDUCTIONS = ('none', 'coordination', 'symmetry')
+
+
+def log(message: str) -> None:
+    print(f'[demo {time.strftime("%H:%M:%S")}] {message}', flush=True)
+
+
+class DemoClient:
+    """A node that calls the graph's services and follows the learner's progress."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from std_srvs.srv import Trigger
+        from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
+        from wam_learning_msgs.srv import FitDemonstration, StartEpisode, StartRecording
+
+        rclpy.init()
+        self.node = rclpy.create_node('demo_client')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.results: dict[str, object] = {}
+        self.states: dict[str, int] = {'left': 0, 'right': 0}
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(EpisodeProgress, '/learner/progress', self._progress, 100)
+        self.node.create_subscription(EpisodeResult, '/learner/episode_result',
+                                      lambda msg: self.results.__setitem__(msg.episode_id, msg), latched)
+        for arm in self.states:
+            self.node.create_subscription(JointState, f'/{arm}/wam/joint_states',
+                                          lambda _msg, arm=arm: self.states.__setitem__(arm, self.states[arm] + 1), 10)
+        self.clients = {
+            'record': self.node.create_client(StartRecording, '/recorder/start'),
+            'stop': self.node.create_client(Trigger, '/recorder/stop'),
+            'fit': self.node.create_client(FitDemonstration, '/dmp/fit_demonstration'),
+            'learn': self.node.create_client(StartEpisode, '/learner/start_episode'),
+        }
+        self.types = {'record': StartRecording, 'stop': Trigger, 'fit': FitDemonstration, 'learn': StartEpisode}
+
+    def _progress(self, msg) -> None:
+        if msg.update > 0 and msg.state == 'running':
+            log(f'  update {msg.update:3d}/{msg.num_updates}: reward of the mean {msg.mean_reward:+.5f}, '
+                f'samples {msg.sample_reward_mean:+.4f} ± {msg.sample_reward_std:.4f}, '
+                f'{msg.rejected_rollouts} rejected, eta {msg.eta:.3g}')
+
+    def spin_until(self, predicate, timeout: float, what: str, alive=lambda: True) -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'timed out after {timeout:.0f} s waiting for {what}')
+            if not alive():
+                raise RuntimeError(f'a node of the cell died while waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def call(self, kind: str, timeout: float = 60.0, **fields):
+        request = self.types[kind].Request(**fields)
+        future = self.clients[kind].call_async(request)
+        self.spin_until(future.done, timeout, f'{self.clients[kind].srv_name}')
+        return future.result()
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def flange_paths(demo_file: Path) -> tuple[np.ndarray, np.ndarray]:
+    from wam_dmp_node.core.demo_sources import load_mcap_demonstrations
+    from wam_dmp_node.core.kinematics import Cell, flange_positions
+
+    demos = load_mcap_demonstrations(demo_file, {a: f'/{a}/wam/joint_states' for a in ('left', 'right')}, 0.01)
+    cell = Cell()
+    return tuple(flange_positions(demos[a].positions, base=cell.base(a)) for a in ('left', 'right'))
+
+
+def learn(client: DemoClient, demo_file: Path, reduction: str, backend: str, budget: dict, alive) -> object:
+    response = client.call('learn', task='symmetric_via_points', demo_file=str(demo_file), algorithm='reps',
+                           reduction=reduction, backend=backend, seed=1, **budget)
+    if not response.accepted:
+        raise RuntimeError(f'/learner/start_episode refused {reduction}: {response.message}')
+    log(f'episode {response.episode_id}: {response.message}')
+    client.spin_until(lambda: response.episode_id in client.results, 1800.0, f'episode {reduction}', alive)
+    result = client.results[response.episode_id]
+    log(f'  {result.state}: reward of the mean {result.initial_reward:+.5f} -> {result.final_reward:+.5f} '
+        f'after {result.rollouts_done} rollouts')
+    if result.state != 'succeeded':
+        raise RuntimeError(f'episode {reduction} {result.state}: {result.message}')
+    return result
+
+
+def run(out: Path) -> int:
+    from wam_bringup.cell import Cell, find_executable
+    from wam_bringup.profiles import load_profile
+    from wam_dmp_node.core.curves import plot_learning_curves, read_csv
+    from wam_dmp_node.core.symmetry import choose_variety, fit_all
+    from wam_dmp_node.core.symmetry_plot import plot_symmetry
+
+    started = time.monotonic()
+    out.mkdir(parents=True, exist_ok=True)
+    demo_file = out / 'demonstration.mcap'
+    for stale in [demo_file, out / 'learned_motion.mcap']:
+        stale.unlink(missing_ok=True)
+    episodes = out / 'episodes'
+    profile = load_profile('sim', {'learner.output_dir': str(episodes),
+                                   'learner.demo_dt': TEACHER['duration'] / SAMPLES,
+                                   'recorder.output_dir': str(out)})
+    cell = Cell(profile, log_dir=out / 'logs')
+    log(f'starting the sim cell ({", ".join(s.name for s in cell.specs)}); node logs in {out / "logs"}')
+    cell.start()
+    client = DemoClient()
+    teacher = None
+    alive = lambda: not cell.dead()  # noqa: E731
+    try:
+        client.spin_until(lambda: all(c.service_is_ready() for c in client.clients.values())
+                          and min(client.states.values()) > 100, 90.0, 'the cell to come up', alive)
+        log('cell up: joint_states flowing for both arms')
+        response = client.call('record', path=str(demo_file))
+        if not response.success:
+            raise RuntimeError(f'recorder refused: {response.message}')
+        log(f'recording {response.path}; the virtual teacher guides both arms in free drive')
+        import subprocess
+        args = [f'{key}:={value}' for key, value in TEACHER.items()]
+        cmd = [str(find_executable('wam_sim_bridge', 'virtual_teacher')), '--ros-args']
+        for arg in args:
+            cmd += ['-p', arg]
+        teacher = subprocess.Popen(cmd, stdout=open(out / 'logs' / 'virtual_teacher.log', 'w'),
+                                   stderr=subprocess.STDOUT)
+        client.spin_until(lambda: teacher.poll() is not None, TEACHER['duration'] + 90.0, 'the teacher', alive)
+        if teacher.returncode != 0:
+            raise RuntimeError(f'virtual teacher failed (exit {teacher.returncode}); see logs/virtual_teacher.log')
+        stop = client.call('stop')
+        log(f'demonstration recorded: {stop.message}')
+
+        fits = {}
+        for arm in ('left', 'right'):
+            fit = client.call('fit', mcap_file=str(demo_file), topic=f'/{arm}/wam/joint_states',
+                              dt=TEACHER['duration'] / SAMPLES)
+            if not fit.success:
+                raise RuntimeError(f'fit of the {arm} arm failed: {fit.message}')
+            fits[arm] = fit.rms_error
+            log(f'DMP fit of the {arm} arm: {fit.message}')
+
+        p_left, p_right = flange_paths(demo_file)
+        varieties = fit_all(p_left, p_right)
+        chosen = choose_variety(varieties)
+        plot_symmetry(p_left, p_right, chosen, str(out / 'symmetry.png'),
+                      title='Demonstration: both hands and the fitted mirror variety')
+        for kind, variety in varieties.items():
+            log(f'symmetry fit {kind:11s}: RMS {variety.rms * 1000:7.2f} mm')
+        log(f'chosen: {chosen.kind if chosen else "none"}')
+
+        log('learning symmetric_via_points on the sim backend: REPS + coordination + symmetry')
+        main = learn(client, demo_file, 'symmetry', 'sim', SIM_EPISODE, alive)
+        shutil.copyfile(Path(main.output_dir) / 'learned_motion.mcap', out / 'learned_motion.mcap')
+        curves = {'symmetry (sim)': read_csv(Path(main.output_dir) / 'progress.csv')}
+        plot_learning_curves(curves, out / 'learning_curve_sim.png',
+                             title='symmetric_via_points on the sim backend, REPS + coordination + symmetry')
+
+        log('comparison on the same demonstration, kinematic backend, the task\'s default budget')
+        comparison = {}
+        for reduction in REDUCTIONS:
+            result = learn(client, demo_file, reduction, 'kinematic', {}, alive)
+            comparison[reduction] = result
+            curves_key = {'none': 'REPS', 'coordination': 'REPS + coordination', 'symmetry': 'REPS + symmetry'}
+            curves[curves_key[reduction]] = read_csv(Path(result.output_dir) / 'progress.csv')
+        plot_learning_curves({k: v for k, v in curves.items() if k != 'symmetry (sim)'},
+                             out / 'learning_curves.png',
+                             title='symmetric_via_points from the recorded demonstration (kinematic backend)',
+                             reference={'demonstration': comparison['none'].initial_reward})
+        summary = {
+            'demonstration': str(demo_file), 'recording': stop.message, 'dmp_fit_rms_rad': fits,
+            'symmetry': {k: {'rms_m': v.rms, 'A': v.A.tolist(), 'b': np.atleast_1d(v.b).tolist()}
+                         for k, v in varieties.items()},
+            'chosen_variety': chosen.kind if chosen else None,
+            'sim_episode': {'episode': main.episode_id, 'initial_reward': main.initial_reward,
+                            'final_reward': main.final_reward, 'rollouts': main.rollouts_done},
+            'kinematic_comparison': {r: {'initial_reward': res.initial_reward, 'final_reward': res.final_reward,
+                                         'rollouts': res.rollouts_done} for r, res in comparison.items()},
+            'wall_time_s': time.monotonic() - started,
+        }
+        (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+        write_summary_md(out, summary, chosen)
+        log(f'done in {summary["wall_time_s"]:.0f} s; results in {out}')
+        return 0
+    finally:
+        if teacher is not None and teacher.poll() is None:
+            teacher.terminate()
+            teacher.wait(timeout=10)
+        client.close()
+        codes = cell.stop()
+        log('cell stopped: ' + ', '.join(f'{n} ({c})' for n, c in codes.items()))
+
+
+def write_summary_md(out: Path, summary: dict, chosen) -> None:
+    lines = ['# Demo summary', '',
+             f'- Demonstration: `{Path(summary["demonstration"]).name}` — {summary["recording"]}',
+             '- DMP fit RMS (rad): ' + ', '.join(f'{a} {v:.4f}' for a, v in summary['dmp_fit_rms_rad'].items()),
+             '- Mirror varieties fitted to the two hands\' paths (RMS): ' + ', '.join(
+                 f'{k} {v["rms_m"] * 1000:.1f} mm' for k, v in summary['symmetry'].items()),
+             f'- Chosen: **{summary["chosen_variety"]}**'
+             + (f' (normal {np.round(chosen.A[0], 4).tolist()}, offset {float(np.atleast_1d(chosen.b)[0]):.4f} m)'
+                if chosen is not None and chosen.kind == 'plane' else ''),
+             '', '| run | backend | rollouts | reward of the mean: start → end |', '|---|---|---|---|']
+    sim = summary['sim_episode']
+    lines.append(f'| REPS + coordination + symmetry | sim | {sim["rollouts"]} | '
+                 f'{sim["initial_reward"]:+.4f} → {sim["final_reward"]:+.4f} |')
+    for reduction, res in summary['kinematic_comparison'].items():
+        lines.append(f'| reduction {reduction} | kinematic | {res["rollouts"]} | '
+                     f'{res["initial_reward"]:+.4f} → {res["final_reward"]:+.4f} |')
+    lines += ['', f'Wall time: {summary["wall_time_s"]:.0f} s.', '',
+              '![learning curves](learning_curves.png)', '', '![sim episode](learning_curve_sim.png)', '',
+              '![symmetry](symmetry.png)', '']
+    (out / 'summary.md').write_text('\n'.join(lines))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='wam-demo', description=__doc__.splitlines()[0])
+    parser.add_argument('--out', type=Path, default=Path('results'), help='results folder (default: results)')
+    args = parser.parse_args(argv)
+    try:
+        return run(args.out.resolve())
+    except (RuntimeError, ValueError) as error:
+        log(f'FAILED: {error}')
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
