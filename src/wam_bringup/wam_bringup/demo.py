@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -40,6 +41,7 @@ class DemoClient:
 
     def __init__(self) -> None:
         import rclpy
+        from geometry_msgs.msg import PointStamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
@@ -58,6 +60,9 @@ class DemoClient:
         self.node.create_subscription(EpisodeProgress, '/learner/progress', self._progress, 100)
         self.node.create_subscription(EpisodeResult, '/learner/episode_result',
                                       lambda msg: self.results.__setitem__(msg.episode_id, msg), latched)
+        self.guiding = False
+        self.node.create_subscription(PointStamped, '/left/wam/teacher_target',
+                                      lambda _msg: setattr(self, 'guiding', True), 10)
         for arm in self.states:
             self.node.create_subscription(JointState, f'/{arm}/wam/joint_states',
                                           lambda _msg, arm=arm: self.states.__setitem__(arm, self.states[arm] + 1), 10)
@@ -148,18 +153,20 @@ def run(out: Path) -> int:
         client.spin_until(lambda: all(c.service_is_ready() for c in client.clients.values())
                           and min(client.states.values()) > 100, 90.0, 'the cell to come up', alive)
         log('cell up: joint_states flowing for both arms')
+        cmd = [str(find_executable('wam_sim_bridge', 'virtual_teacher')), '--ros-args']
+        for key, value in TEACHER.items():
+            cmd += ['-p', f'{key}:={value}']
+        teacher = subprocess.Popen(cmd, stdout=open(out / 'logs' / 'virtual_teacher.log', 'w'),
+                                   stderr=subprocess.STDOUT)
+        log('the virtual teacher moves both arms to the start of its path, then lets them go in free drive')
+        teacher_alive = lambda: alive() and teacher.poll() is None  # noqa: E731
+        # The demonstration is the guided motion: recording starts with the teacher's first push.
+        client.spin_until(lambda: client.guiding, 120.0, 'the teacher to start guiding', teacher_alive)
         response = client.call('record', path=str(demo_file))
         if not response.success:
             raise RuntimeError(f'recorder refused: {response.message}')
-        log(f'recording {response.path}; the virtual teacher guides both arms in free drive')
-        import subprocess
-        args = [f'{key}:={value}' for key, value in TEACHER.items()]
-        cmd = [str(find_executable('wam_sim_bridge', 'virtual_teacher')), '--ros-args']
-        for arg in args:
-            cmd += ['-p', arg]
-        teacher = subprocess.Popen(cmd, stdout=open(out / 'logs' / 'virtual_teacher.log', 'w'),
-                                   stderr=subprocess.STDOUT)
-        client.spin_until(lambda: teacher.poll() is not None, TEACHER['duration'] + 90.0, 'the teacher', alive)
+        log(f'recording {response.path} while the teacher guides both hands')
+        client.spin_until(lambda: teacher.poll() is not None, TEACHER['duration'] + 60.0, 'the teacher', alive)
         if teacher.returncode != 0:
             raise RuntimeError(f'virtual teacher failed (exit {teacher.returncode}); see logs/virtual_teacher.log')
         stop = client.call('stop')

@@ -11,7 +11,9 @@ from rclpy.node import Node
 
 from wam_dmp_node.conversions import (demonstration_from_trajectory, parameters_from_msg,
                                       parameters_to_msg, rollout_to_msg)
-from wam_dmp_node.core.demonstration import Demonstration, from_positions, resample
+from wam_dmp_node.core.demo_sources import demonstration_from_samples
+from wam_dmp_node.core.demonstration import Demonstration, resample
+from wam_dmp_node.core.mcap_io import load_joint_state_demo
 from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters
 from wam_dmp_node.node_main import run_node
 from wam_learning_msgs.srv import FitDemonstration, GenerateTrajectory
@@ -53,7 +55,7 @@ class DmpNode(Node):
             dt = request.dt or self.default_dt
             if dt <= 0.0:
                 raise ValueError(f'dt must be positive, got {dt}')
-            demo = self._demonstration(request)
+            demo = self._demonstration(request, dt)
             if not demo.is_uniform or abs(demo.dt - dt) > 1e-9:
                 demo = resample(demo, dt)
             params, rms = fit_parameters(demo, config)
@@ -66,14 +68,13 @@ class DmpNode(Node):
                             f'{demo.num_steps} samples; refit RMS {rms:.4g} rad')
         return response
 
-    def _demonstration(self, request: FitDemonstration.Request) -> Demonstration:
+    def _demonstration(self, request: FitDemonstration.Request, dt: float) -> Demonstration:
         if not request.mcap_file:
             return demonstration_from_trajectory(request.demonstration)
         if not request.topic:
             raise ValueError('mcap_file given without a topic')
-        from wam_dmp_node.core.mcap_io import load_joint_state_demo
         t, positions, _velocities, _efforts, names = load_joint_state_demo(request.mcap_file, request.topic)
-        return from_positions(t - t[0], positions, names)
+        return demonstration_from_samples(t, positions, names, dt)
 
     def _refuse(self, response, message: str):
         self.get_logger().warning(f'request refused: {message}')

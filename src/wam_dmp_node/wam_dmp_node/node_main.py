@@ -2,20 +2,20 @@
 from typing import Callable, Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[list] = None,
-             num_threads: int = 4) -> int:
-    """Init, spin make_node() on a MultiThreadedExecutor, shut down cleanly.
+             make_executor: Callable[[], Executor] = lambda: MultiThreadedExecutor(num_threads=4)) -> int:
+    """Init, spin make_node() on make_executor() (multi-threaded by default), shut down cleanly.
 
     rclpy's default signal handlers turn SIGINT and SIGTERM into a context
     shutdown, which ends spin() with ExternalShutdownException: both exit 0.
     """
     rclpy.init(args=args)
     node = None
-    executor = MultiThreadedExecutor(num_threads=num_threads)
+    executor = make_executor()
     try:
         node = make_node()
         executor.add_node(node)

@@ -17,10 +17,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
                        QoSReliabilityPolicy)
@@ -28,6 +27,7 @@ from std_srvs.srv import Trigger
 from wam_learning_msgs.srv import StartRecording
 
 from wam_dmp_node.core.mcap_io import McapRecordingWriter, canonical_type_name
+from wam_dmp_node.node_main import run_node
 
 DEFAULT_TOPICS = ['/left/wam/joint_states', '/left/wam/pose',
                   '/right/wam/joint_states', '/right/wam/pose']
@@ -285,21 +285,8 @@ class RecorderNode(Node):
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    executor = SingleThreadedExecutor()
-    try:
-        node = RecorderNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # One thread: the raw callbacks only append bytes, and a single thread keeps up best.
+    return run_node(RecorderNode, args, make_executor=SingleThreadedExecutor)
 
 
 if __name__ == '__main__':

@@ -31,6 +31,26 @@ def _on_grid(demos: dict[str, Demonstration], dt: float) -> dict[str, Demonstrat
     return out
 
 
+def demonstration_from_samples(t: np.ndarray, positions: np.ndarray, joint_names: Sequence[str],
+                               dt: float = DEFAULT_DT) -> Demonstration:
+    """Recorded joint positions (stamps with jitter, repeats) -> a Demonstration on a uniform dt grid.
+
+    Positions are interpolated onto the grid first and differentiated there (SPEC 4.1): a spline
+    through every raw sample would turn timestamp jitter into huge velocities and accelerations.
+    """
+    t = np.asarray(t, dtype=float)
+    keep = np.concatenate(([True], np.diff(t) > 0))
+    t, positions = t[keep] - t[0], np.asarray(positions, dtype=float)[keep]
+    if not np.isfinite(dt) or dt <= 0.0:
+        raise ValueError(f'dt must be positive, got {dt}')
+    steps = int(np.floor(t[-1] / dt + 1e-9)) + 1
+    if steps < 6:
+        raise ValueError(f'the recording spans {t[-1]:.3f} s: fewer than 6 samples at dt = {dt}')
+    grid = dt * np.arange(steps)
+    uniform = np.column_stack([np.interp(grid, t, positions[:, j]) for j in range(positions.shape[1])])
+    return from_positions(grid, uniform, joint_names)
+
+
 def _reorder(names: Sequence[str], positions: np.ndarray, expected: Sequence[str]) -> np.ndarray:
     missing = [n for n in expected if n not in names]
     if missing:
@@ -50,9 +70,8 @@ def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: fl
     demos = {}
     for arm, topic in topics.items():
         t, positions, _vel, _eff, names = load_joint_state_demo(path, topic)
-        keep = np.concatenate(([True], np.diff(t) > 0))  # repeated stamps carry no information
         driver_names = JOINT_NAMES if joint_names is None else joint_names[arm]
-        demos[arm] = from_positions(t[keep], _reorder(names, positions[keep], driver_names), JOINT_NAMES)
+        demos[arm] = demonstration_from_samples(t, _reorder(names, positions, driver_names), JOINT_NAMES, dt)
     return _on_grid(demos, dt)
 
 
