@@ -88,3 +88,17 @@ def test_dockerfile_copies_only_existing_paths():
     for sources in copies:
         for source in sources.split():
             assert (ROOT / source).exists(), f'Dockerfile copies {source}, which does not exist'
+
+
+def test_compose_services_run_existing_executables():
+    import yaml
+
+    compose = yaml.safe_load((ROOT / 'docker' / 'compose.yaml').read_text())
+    assert {'sim', 'learner', 'recorder'} <= set(compose['services'])
+    for name, service in compose['services'].items():
+        build = service['build']
+        assert (ROOT / 'docker' / build['context'] / build['dockerfile']).is_file(), name
+        command = service['command']
+        assert command[:2] == ['ros2', 'run'], name
+        package, executable = command[2], command[3]
+        assert (INSTALL / package / 'lib' / package / executable).is_file(), f'{name}: {package} {executable}'
