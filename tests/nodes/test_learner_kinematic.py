@@ -84,3 +84,17 @@ def test_result_is_latched_for_a_late_subscriber(ros_node, learner):
     late = LearnerClient(ros_node, subscribe_result=False)
     late.subscribe_result()
     assert late.wait_result(response.episode_id, 10.0).state == 'succeeded'
+
+
+def test_shutdown_during_an_episode_keeps_its_files(ros_node, processes, tmp_path):
+    proc = processes.start('wam_dmp_node', 'learner', ros_args=('-p', f'output_dir:={tmp_path}'))
+    client = LearnerClient(ros_node)
+    assert client.wait_ready(), processes.log(proc)
+    response = client.start(task='via_point', num_updates=100000, rollouts_per_update=30)
+    assert response.accepted, response.message
+    assert wait_until(lambda: len(client.updates(response.episode_id)) >= 3, 30.0, client.spin)
+    assert processes.stop(proc) == 0, processes.log(proc)
+    folder = tmp_path / response.episode_id
+    result = json.loads((folder / 'result.json').read_text())
+    assert result['state'] == 'cancelled' and result['updates_done'] >= 3
+    assert (folder / 'checkpoint.npz').is_file()

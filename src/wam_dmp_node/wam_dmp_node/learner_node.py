@@ -33,6 +33,7 @@ from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
 
 BACKENDS = ('kinematic', 'sim', 'robot')
+SHUTDOWN_WAIT = 10.0  # s for a running episode to stop and write its files when the node shuts down
 ARMS = ('left', 'right')
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -86,6 +87,14 @@ class LearnerNode(Node):
         self.create_service(CancelEpisode, '~/cancel_episode', self.cancel_episode, callback_group=group)
         self.create_service(GetEpisodeStatus, '~/get_status', self.get_status, callback_group=group)
         self.get_logger().info(f'learner ready; episodes go to {self.output_dir.resolve()}')
+
+    def destroy_node(self) -> None:
+        """Cancel a running episode and give it a bounded time to write its files and result."""
+        running = self._running
+        if running is not None and running.thread is not None:
+            running.cancel.set()
+            running.thread.join(timeout=SHUTDOWN_WAIT)
+        super().destroy_node()
 
     def _declare(self, name: str, default, description: str):
         return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
@@ -245,7 +254,8 @@ class LearnerNode(Node):
         with self._lock:  # free before announcing: whoever reads the result may start the next episode
             self._running = None
         self._publish_progress(running, last, state, message)
-        self.result_pub.publish(result)
+        if self.context.ok():
+            self.result_pub.publish(result)
         self.get_logger().info(f'episode {running.episode_id} {state}: {message}; '
                                f'reward {result.initial_reward:.5g} -> {result.final_reward:.5g}')
 
@@ -266,6 +276,9 @@ class LearnerNode(Node):
             msg.eta, msg.kl, msg.effective_sample_size = float(record.eta), float(record.kl), float(record.ess)
             msg.eta_at_bound, msg.elapsed = bool(record.eta_at_bound), float(record.elapsed)
         self._status[running.episode_id] = msg
+        if not self.context.ok():  # shutting down: stop after this update, keep the files
+            running.cancel.set()
+            return
         self.progress_pub.publish(msg)
 
     def _refuse(self, response: StartEpisode.Response, message: str) -> StartEpisode.Response:
