@@ -64,6 +64,45 @@ def test_via_point_reward_is_eq39():
     np.testing.assert_allclose(demo.positions[[0, -1]], [np.zeros(7), np.ones(7)], atol=1e-12)
 
 
+def test_multi_profile_demo():
+    """Per-joint windows and excursions (tasks.staggered_min_jerk): C2 profiles with the stated shape."""
+    base = get_task("midpoint_via_points")
+    spec = dict(base.params["demo"])
+    plain = base.demonstrations()["left"]
+    same = get_task("midpoint_via_points", demo={**spec, "windows": [[0.0, 1.0]] * 7}).demonstrations()["left"]
+    for f in ("positions", "velocities", "accelerations"):
+        np.testing.assert_allclose(getattr(same, f), getattr(plain, f), atol=1e-12)
+    windows = np.array([[0.2, 0.9], [0.0, 0.7], [0.3, 1.0], [0.05, 0.8], [0.4, 1.0], [0.25, 0.85], [0.5, 1.0]])
+    bumps = np.array([0.0, -0.1, 0.1, 0.15, 0.0, -0.1, 0.0])
+    dt = 0.0005
+    demo = get_task("midpoint_via_points", demo={**spec, "windows": windows.tolist(), "bumps": bumps.tolist(),
+                                                 "dt": dt}).demonstrations()
+    q, qd, qdd = demo["left"].positions, demo["left"].velocities, demo["left"].accelerations
+    start, goal = np.array(spec["start"]), np.array(spec["goal"])
+    np.testing.assert_allclose(q[[0, -1]], [start, goal], atol=1e-12)
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(qdd[[0, -1]], 0.0, atol=1e-12)
+    # velocities and accelerations are the derivatives of the positions (central differences, O(dt) at
+    # the window ends where the jerk jumps)
+    np.testing.assert_allclose(np.gradient(q, dt, axis=0)[1:-1], qd[1:-1], atol=1e-4)
+    np.testing.assert_allclose(np.gradient(qd, dt, axis=0)[1:-1], qdd[1:-1], atol=0.05)
+    s = np.arange(q.shape[0]) / (q.shape[0] - 1)
+    for j in range(7):
+        a, b = windows[j]
+        np.testing.assert_allclose(q[s <= a, j], start[j], atol=1e-12)  # still before its window
+        np.testing.assert_allclose(q[s >= b, j], goal[j], atol=1e-12)  # arrived after it
+        mid = np.argmin(np.abs(s - 0.5 * (a + b)))  # u = 1/2: half the ramp plus the full excursion
+        u = (s[mid] - a) / (b - a)
+        ramp = 10 * u**3 - 15 * u**4 + 6 * u**5
+        expected = start[j] + (goal[j] - start[j]) * ramp + bumps[j] * 64 * (u * (1 - u)) ** 3
+        np.testing.assert_allclose(q[mid, j], expected, atol=1e-12)
+        assert abs(64 * (u * (1 - u)) ** 3 - 1.0) < 1e-4
+    # the joints no longer move alike: the demo's forcing has more than one direction
+    assert np.linalg.matrix_rank(qdd, tol=1e-6 * np.abs(qdd).max()) == 7
+    with pytest.raises(ValueError, match="windows"):
+        get_task("midpoint_via_points", demo={**spec, "windows": [[0.5, 0.4]] * 7}).demonstrations()
+
+
 def test_midpoint_reward_hand_computed():
     task = get_task("midpoint_via_points")
     rng = np.random.default_rng(1)

@@ -5,7 +5,10 @@
 # back to these values. Time steps are 0-based sample indices into the
 # demonstration (the thesis code's MATLAB row n is step n - 1 here).
 # Positions are metres in the world frame (= left arm base, SPEC 3.2), joints
-# in radians.
+# in radians. A `demo` of start/goal/duration/dt is the thesis's min-jerk motion;
+# optional per-joint `windows` (7 x [start, end] fractions of the motion time)
+# and `bumps` (7 excursion heights, rad) give joints different smooth profiles
+# (tasks.staggered_min_jerk).
 
 defaults:
   num_updates: 100            # thesis main script: Nupdates = 100
@@ -55,11 +58,32 @@ tasks:
       rollouts_per_update: 72     # thesis bimanual script: Nk = Nf*d + 2
       num_updates: 60
       latent_dims: 4              # thesis bimanual script: r = 4
+      # sigma0^2 = 10000 for full and latent weights alike: the best of {1000, 2000,
+      # 5000, 10000, 20000, 35000, 50000} both for plain REPS and for coordination
+      # r = 4 (both arms learning; median rollouts to reward -0.006 over seeds
+      # 100-109, kept apart from the benchmark's 0-9): REPS 1152 at 10000 (1584 at
+      # the thesis 5000), coordination 1044 at 10000 (>4320, not reached, at the
+      # thesis latent 1000). The thesis's latent 1000 explores each of only r
+      # directions with a fifth of the full-weight variance, which alone made
+      # coordination 4.6x slower than REPS here. Left arm only (the thesis set-up):
+      # 10000 is also REPS's best, coordination's is 20000 (10000 beats 1000).
+      sigma0_sq_full: 10000.0
+      sigma0_sq_latent: 10000.0
     params:
       learners: [left]
       # Qg = demo midpoint at tg + offsets (0, .08, .05), (.06, .10, .08), (-.05, .06, -.04):
       # off the demonstration so there is something to learn. The thesis's own
-      # Qg belong to its recorded FullData demonstration, which is not available.
+      # Qg belong to its recorded FullData demonstration, which is not available
+      # (its script shows neither the demo nor where Qg lie relative to it).
+      # Reaching the offsets takes coordinated motion of ~4-6 joints (J1, J3, J4
+      # of both arms; minimum-norm joint change at each tg has participation
+      # ratio 4-6 of 14) in 3 distinct directions: r >= 3, with the demo's own
+      # direction r = 4, which is why r = 2 stalls near -0.010.
+      # The demo stays min-jerk (all joints on one profile, rank-1 forcing): a
+      # multi-profile lift (demo `windows`/`bumps`, see bench_efficiency.py) makes
+      # coordination slower, not faster (r = 4: 3132 vs REPS 1080 rollouts to
+      # -0.009), because the Omega re-estimate (45) follows the largest forcing
+      # terms, i.e. the demo's own principal directions, not the task's.
       via_points:
         - [0.4925, 0.6407, 0.0216]
         - [0.5525, 0.7091, 0.2496]

@@ -117,12 +117,44 @@ def mirrored_demonstration(demo: Demonstration) -> Demonstration:
 
 
 def _min_jerk(spec: Mapping[str, Any]) -> Demonstration:
-    return min_jerk_demonstration(
-        _vec(spec["start"], "demo.start", (7,)),
-        _vec(spec["goal"], "demo.goal", (7,)),
-        duration=float(spec.get("duration", 1.0)),
-        dt=float(spec.get("dt", 0.01)),
-    )
+    """The thesis's min-jerk demonstration, or per-joint profiles when `windows` or `bumps` is given."""
+    start = _vec(spec["start"], "demo.start", (7,))
+    goal = _vec(spec["goal"], "demo.goal", (7,))
+    duration, dt = float(spec.get("duration", 1.0)), float(spec.get("dt", 0.01))
+    if "windows" not in spec and "bumps" not in spec:
+        return min_jerk_demonstration(start, goal, duration=duration, dt=dt)
+    windows = _vec(spec.get("windows", [[0.0, 1.0]] * 7), "demo.windows", (7, 2))
+    bumps = _vec(spec.get("bumps", [0.0] * 7), "demo.bumps", (7,))
+    return staggered_min_jerk(start, goal, windows, bumps, duration, dt)
+
+
+def staggered_min_jerk(start: np.ndarray, goal: np.ndarray, windows: np.ndarray, bumps: np.ndarray,
+                       duration: float = 1.0, dt: float = 0.01) -> Demonstration:
+    """Joints moving on different smooth profiles, as a recorded motion (a stand-in for the thesis's FullData).
+
+    Joint j moves in its own window [a_j, b_j] of the motion time T = (Nt-1) dt,
+    u_j = clip((t/T - a_j)/(b_j - a_j), 0, 1):
+    q_j = start_j + (goal_j - start_j)(10u^3 - 15u^4 + 6u^5) + c_j 64 u^3 (1-u)^3,
+    a min-jerk transition plus an excursion of height c_j that returns; both
+    have zero velocity and acceleration at the window ends, so the profile is C2.
+    Windows [0, 1] and c = 0 give the thesis's min-jerk demonstration.
+    """
+    a, b = windows[:, 0], windows[:, 1]
+    if np.any(a < 0.0) or np.any(b > 1.0) or np.any(b - a <= 0.0):
+        raise ValueError(f"demo.windows must satisfy 0 <= start < end <= 1 per joint, got {windows.tolist()}")
+    num_steps = int(round(duration / dt))
+    if not (dt > 0.0 and duration > 0.0) or num_steps < 3 or not np.isclose(num_steps * dt, duration, rtol=1e-9):
+        raise ValueError(f"duration/dt must be an integer >= 3, got {duration}/{dt}")
+    t = dt * np.arange(num_steps)
+    motion_time = (num_steps - 1) * dt
+    s = t[:, None] / motion_time
+    u = np.clip((s - a) / (b - a), 0.0, 1.0)
+    rate = ((s > a) & (s < b)) / ((b - a) * motion_time)  # du/dt, zero outside the window
+    amp = goal - start
+    y = start + amp * (10 * u**3 - 15 * u**4 + 6 * u**5) + bumps * 64 * u**3 * (1 - u) ** 3
+    dy_du = amp * 30 * u**2 * (1 - u) ** 2 + bumps * 192 * u**2 * (1 - u) ** 2 * (1 - 2 * u)
+    d2y_du2 = amp * 60 * u * (1 - u) * (1 - 2 * u) + bumps * 384 * u * (1 - u) * (1 - 5 * u + 5 * u**2)
+    return Demonstration(t, y, dy_du * rate, d2y_du2 * rate**2, list(JOINT_NAMES))
 
 
 class Task(ABC):
