@@ -12,6 +12,11 @@ rollouts per update and updates (the task defaults of config/tasks.yaml).
   Targets: REPS+coordination < REPS and < CMA-ES.
 - midpoint_via_points, both arms learning (14 DOF): REPS vs REPS +
   coordination, r = 2, 3, 4. Target: coordination (r <= 4) <= 0.5 x REPS.
+- midpoint_via_points_multiprofile (no SPEC target): the same 14-DOF comparison
+  (r = 3, 4) on a demonstration whose joints move on different smooth profiles
+  (staggered windows and excursions, as a recorded lift would), the via-points
+  moved with it (the same offsets from the demo midpoint). Checks whether the
+  min-jerk demo's rank-1 forcing is what holds coordination back.
 - symmetric_via_points: no reduction, coordination (r = 4 of 14 DOF), symmetric
   learning (leader r = 2). Target: symmetry <= 0.6 x no reduction.
 
@@ -41,10 +46,36 @@ except ImportError:  # plain checkout without the workspace overlay
     sys.path.insert(0, str(ROOT / "src" / "wam_dmp_node"))
     from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.curves import median_curve, plot_learning_curves, rollouts_to_threshold, threshold  # noqa: E402
+from wam_dmp_node.core.tasks import ARMS, Task, get_task  # noqa: E402
 
 RESULTS_DIR = ROOT / "benchmarks" / "results"
 RESULTS = RESULTS_DIR / "efficiency.json"
 BOTH = {"learners": ["left", "right"]}
+# Per-joint windows (fractions of the motion time) and excursions (rad) of the
+# multi-profile lift: shoulder and elbow lead, the wrist follows, three joints
+# overshoot and return.
+MULTI_PROFILE = {
+    "windows": [[0.2, 0.9], [0.0, 0.7], [0.3, 1.0], [0.05, 0.8], [0.4, 1.0], [0.25, 0.85], [0.5, 1.0]],
+    "bumps": [0.0, -0.1, 0.1, 0.15, 0.0, -0.1, 0.0],
+}
+
+
+def _midpoints(task: Task) -> np.ndarray:
+    """Midpoint of the two demo flanges at the task's via steps, (n, 3)."""
+    demos = task.demonstrations()
+    return 0.5 * sum(task.flange(a, demos[a].positions[task.via_steps]) for a in ARMS)
+
+
+def multi_profile_params() -> dict:
+    """task_params of midpoint_via_points with the multi-profile demo and the via-points moved along."""
+    base = get_task("midpoint_via_points")
+    demo = {**base.params["demo"], **MULTI_PROFILE}
+    offsets = base.via_points - _midpoints(base)
+    moved = _midpoints(get_task("midpoint_via_points", demo=demo)) + offsets
+    return {**BOTH, "demo": demo, "via_points": moved.tolist()}
+
+
+MULTI = multi_profile_params()
 
 SUITES = {
     "via_point": {
@@ -60,6 +91,13 @@ SUITES = {
         "reps+coordination(r=3)": dict(task="midpoint_via_points", task_params=BOTH, reduction="coordination",
                                        latent_dims=3),
         "reps+coordination(r=4)": dict(task="midpoint_via_points", task_params=BOTH, reduction="coordination",
+                                       latent_dims=4),
+    },
+    "midpoint_via_points_multiprofile": {
+        "reps": dict(task="midpoint_via_points", task_params=MULTI),
+        "reps+coordination(r=3)": dict(task="midpoint_via_points", task_params=MULTI, reduction="coordination",
+                                       latent_dims=3),
+        "reps+coordination(r=4)": dict(task="midpoint_via_points", task_params=MULTI, reduction="coordination",
                                        latent_dims=4),
     },
     "symmetric_via_points": {
@@ -169,13 +207,17 @@ def targets(results: dict) -> dict:
         c, r, e = (_median_hits(via, m) for m in ("reps+coordination(r=2)", "reps", "cma-es"))
         out["via_point: coordination / reps"] = {"ratio": c / r, "target": "< 1", "met": c < r}
         out["via_point: coordination / cma-es"] = {"ratio": c / e, "target": "< 1", "met": c < e}
-    mid = results.get("midpoint_via_points")
-    if mid:
+    for task, note in (("midpoint_via_points", None),
+                       ("midpoint_via_points_multiprofile", "no SPEC target: the demonstration check")):
+        mid = results.get(task)
+        if not mid:
+            continue
         r = _median_hits(mid, "reps")
         best = min((m for m in mid["methods"] if m.startswith("reps+")),
                    key=lambda m: (_median_hits(mid, m), -mid["methods"][m]["rollouts_to_threshold"]["reached"]))
         ratio = _median_hits(mid, best) / r
-        out[f"midpoint_via_points: {best} / reps"] = {"ratio": ratio, "target": "<= 0.5", "met": ratio <= 0.5}
+        entry = {"ratio": ratio, "target": "<= 0.5", "met": ratio <= 0.5}
+        out[f"{task}: {best} / reps"] = entry if note is None else {**entry, "note": note}
     sym = results.get("symmetric_via_points")
     if sym:
         ratio = _median_hits(sym, "symmetry(r=2)") / _median_hits(sym, "none")
