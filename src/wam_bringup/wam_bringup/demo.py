@@ -30,6 +30,8 @@ TEACHER = {  # the symmetric_via_points demonstration's left-hand lift, played b
 SAMPLES = 100        # the demonstration is resampled to the task's 100 steps (via-points at 25/50/75)
 SIM_EPISODE = {'num_updates': 15, 'rollouts_per_update': 24}
 REDUCTIONS = ('none', 'coordination', 'symmetry')
+LABELS = {'none': 'REPS, 140 weights', 'coordination': 'REPS + coordination (r = 4 of 14 joints)',
+          'symmetry': 'REPS + coordination + symmetry (leader r = 2)'}
 
 
 def log(message: str) -> None:
@@ -193,19 +195,18 @@ def run(out: Path) -> int:
         log('learning symmetric_via_points on the sim backend: REPS + coordination + symmetry')
         main = learn(client, demo_file, 'symmetry', 'sim', SIM_EPISODE, alive)
         shutil.copyfile(Path(main.output_dir) / 'learned_motion.mcap', out / 'learned_motion.mcap')
-        curves = {'symmetry (sim)': read_csv(Path(main.output_dir) / 'progress.csv')}
-        plot_learning_curves(curves, out / 'learning_curve_sim.png',
-                             title='symmetric_via_points on the sim backend, REPS + coordination + symmetry')
+        plot_learning_curves({'REPS + coordination + symmetry (sim)': read_csv(Path(main.output_dir) / 'progress.csv')},
+                             out / 'learning_curve_sim.png',
+                             title='symmetric_via_points on the sim backend (rollouts executed in PyBullet)',
+                             reference={'demonstration, executed': main.initial_reward})
 
         log('comparison on the same demonstration, kinematic backend, the task\'s default budget')
-        comparison = {}
+        comparison, curves = {}, {}
         for reduction in REDUCTIONS:
             result = learn(client, demo_file, reduction, 'kinematic', {}, alive)
             comparison[reduction] = result
-            curves_key = {'none': 'REPS', 'coordination': 'REPS + coordination', 'symmetry': 'REPS + symmetry'}
-            curves[curves_key[reduction]] = read_csv(Path(result.output_dir) / 'progress.csv')
-        plot_learning_curves({k: v for k, v in curves.items() if k != 'symmetry (sim)'},
-                             out / 'learning_curves.png',
+            curves[LABELS[reduction]] = read_csv(Path(result.output_dir) / 'progress.csv')
+        plot_learning_curves(curves, out / 'learning_curves.png',
                              title='symmetric_via_points from the recorded demonstration (kinematic backend)',
                              reference={'demonstration': comparison['none'].initial_reward})
         summary = {
