@@ -25,6 +25,7 @@ physics world, so neither they nor the service callbacks slow the live 500 Hz.
 
 from __future__ import annotations
 
+import gc
 import math
 import signal
 import sys
@@ -169,6 +170,12 @@ class SimBridgeNode(Node):
             self.create_service(
                 SetBool, f"{ns}/gravity_comp", lambda rq, rs, b=b: self._gravity_comp(b, rq, rs), callback_group=cbg
             )
+        # One message per arm and topic, refilled every tick: publish() has copied it into the
+        # middleware when it returns, and no per-tick objects means fewer garbage collections.
+        self._js_msgs = [JointState(name=list(kin.JOINT_NAMES)) for _ in namespaces]
+        self._pose_msgs = [PoseStamped() for _ in namespaces]
+        for ps in self._pose_msgs:
+            ps.header.frame_id = "world"
         self.pub_reject = self.create_publisher(String, "/sim_bridge/rejections", REJECTION_QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", LATEST_QOS) if self.use_sim_clock else None
         self.create_service(
@@ -239,19 +246,14 @@ class SimBridgeNode(Node):
             self.get_logger().fatal(f"physics loop stopped: {type(exc).__name__}: {exc}")
 
     def _publish(self, q, qd, tau, poses, stamp, status: bool) -> None:
-        for b in range(len(self.arm_names)):
-            js = JointState()
+        for b, (js, ps) in enumerate(zip(self._js_msgs, self._pose_msgs)):
             js.header.stamp = stamp
-            js.name = list(kin.JOINT_NAMES)
             js.position, js.velocity, js.effort = q[b].tolist(), qd[b].tolist(), tau[b].tolist()
             self.pub_js[b].publish(js)
-            ps = PoseStamped()
             ps.header.stamp = stamp
-            ps.header.frame_id = "world"
             pos, quat = poses[b]
-            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = (float(v) for v in pos)
-            o = ps.pose.orientation
-            o.x, o.y, o.z, o.w = (float(v) for v in quat)
+            p, o = ps.pose.position, ps.pose.orientation
+            (p.x, p.y, p.z), (o.x, o.y, o.z, o.w) = pos.tolist(), quat.tolist()
             self.pub_pose[b].publish(ps)
             if status:
                 self.pub_done[b].publish(Bool(data=self.ctrl[b].move_is_done))
@@ -401,6 +403,10 @@ def main(args=None) -> int:
     executor = MultiThreadedExecutor(num_threads=4)
     try:
         node = SimBridgeNode()
+        # The start-up heap (~65k objects: pybullet, scipy, rclpy) never becomes garbage; left in
+        # the collector, each full collection walks it with the GIL held, a 40-60 ms stall of
+        # the 500 Hz loop, and the objects of every rollout batch bring the next one closer.
+        gc.freeze()
         executor.add_node(node)
         while rclpy.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
