@@ -61,16 +61,21 @@ def test_bad_requests_are_refused_and_the_node_keeps_serving(learner, tmp_path):
         response = learner.start(**fields)
         assert not response.accepted, label
         assert response.message, label
-    started = learner.start(task='via_point', num_updates=200, rollouts_per_update=30, seed=1)
+    started = learner.start(task='via_point', num_updates=200, rollouts_per_update=1500, seed=1)
     assert started.accepted, started.message
     again = learner.start(task='via_point', num_updates=2)
     assert not again.accepted and 'running' in again.message
     status = learner.call('status', GetEpisodeStatus.Request())
     assert status.found and status.progress.episode_id == started.episode_id
+    assert wait_until(lambda: len(learner.updates(started.episode_id)) >= 2, 30.0, learner.spin)
     cancel = learner.call('cancel', CancelEpisode.Request())
     assert cancel.success
+    seen_at_cancel = len(learner.updates(started.episode_id))
     result = learner.wait_result(started.episode_id, 30.0)
-    assert result.state == 'cancelled' and result.updates_done < 200
+    # It stops within one batch: the update running when the cancel arrived (plus one in flight).
+    assert result.state == 'cancelled' and result.updates_done <= seen_at_cancel + 2, \
+        (result.updates_done, seen_at_cancel)
+    assert not learner.call('cancel', CancelEpisode.Request()).success
     after = learner.start(task='via_point', num_updates=2, rollouts_per_update=10)
     assert after.accepted, after.message
     assert learner.wait_result(after.episode_id, 30.0).state == 'succeeded'

@@ -73,8 +73,8 @@ class DmpNode(Node):
             return demonstration_from_trajectory(request.demonstration)
         if not request.topic:
             raise ValueError('mcap_file given without a topic')
-        t, positions, _velocities, _efforts, names = load_joint_state_demo(request.mcap_file, request.topic)
-        return demonstration_from_samples(t, positions, names, dt)
+        t, positions, velocities, _efforts, names = load_joint_state_demo(request.mcap_file, request.topic)
+        return demonstration_from_samples(t, positions, names, dt, velocities)
 
     def _refuse(self, response, message: str):
         self.get_logger().warning(f'request refused: {message}')

@@ -10,7 +10,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from .demonstration import Demonstration, from_positions, resample
+from .demonstration import Demonstration, resample
 from .kinematics import JOINT_NAMES
 
 DEFAULT_DT = 0.01
@@ -32,23 +32,28 @@ def _on_grid(demos: dict[str, Demonstration], dt: float) -> dict[str, Demonstrat
 
 
 def demonstration_from_samples(t: np.ndarray, positions: np.ndarray, joint_names: Sequence[str],
-                               dt: float = DEFAULT_DT) -> Demonstration:
-    """Recorded joint positions (stamps with jitter, repeats) -> a Demonstration on a uniform dt grid.
+                               dt: float = DEFAULT_DT, velocities: np.ndarray | None = None) -> Demonstration:
+    """Recorded joint states (stamps with jitter, repeats) -> a Demonstration on a uniform dt grid.
 
-    Positions are interpolated onto the grid first and differentiated there (SPEC 4.1): a spline
-    through every raw sample would turn timestamp jitter into huge velocities and accelerations.
+    Positions, and the recorded velocities when the driver sends them, are interpolated onto the
+    grid; what is missing comes from central differences there (SPEC 4.1). An interpolating
+    spline through every raw sample would turn timestamp jitter into huge derivatives.
     """
     t = np.asarray(t, dtype=float)
     keep = np.concatenate(([True], np.diff(t) > 0))
-    t, positions = t[keep] - t[0], np.asarray(positions, dtype=float)[keep]
+    t, positions = t[keep] - t[keep][0], np.asarray(positions, dtype=float)[keep]
     if not np.isfinite(dt) or dt <= 0.0:
         raise ValueError(f'dt must be positive, got {dt}')
     steps = int(np.floor(t[-1] / dt + 1e-9)) + 1
-    if steps < 6:
-        raise ValueError(f'the recording spans {t[-1]:.3f} s: fewer than 6 samples at dt = {dt}')
+    if steps < 3:
+        raise ValueError(f'the recording spans {t[-1]:.3f} s: fewer than 3 samples at dt = {dt}')
     grid = dt * np.arange(steps)
-    uniform = np.column_stack([np.interp(grid, t, positions[:, j]) for j in range(positions.shape[1])])
-    return from_positions(grid, uniform, joint_names)
+    on_grid = lambda values: np.column_stack([np.interp(grid, t, values[:, j])  # noqa: E731
+                                              for j in range(values.shape[1])])
+    q = on_grid(positions)
+    qd = (np.gradient(q, dt, axis=0, edge_order=2) if velocities is None
+          else on_grid(np.asarray(velocities, dtype=float)[keep]))
+    return Demonstration(grid, q, qd, np.gradient(qd, dt, axis=0, edge_order=2), tuple(joint_names))
 
 
 def _reorder(names: Sequence[str], positions: np.ndarray, expected: Sequence[str]) -> np.ndarray:
@@ -69,9 +74,11 @@ def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: fl
 
     demos = {}
     for arm, topic in topics.items():
-        t, positions, _vel, _eff, names = load_joint_state_demo(path, topic)
+        t, positions, velocities, _eff, names = load_joint_state_demo(path, topic)
         driver_names = JOINT_NAMES if joint_names is None else joint_names[arm]
-        demos[arm] = demonstration_from_samples(t, _reorder(names, positions, driver_names), JOINT_NAMES, dt)
+        demos[arm] = demonstration_from_samples(
+            t, _reorder(names, positions, driver_names), JOINT_NAMES, dt,
+            None if velocities is None else _reorder(names, velocities, driver_names))
     return _on_grid(demos, dt)
 
 

@@ -1,0 +1,69 @@
+"""End to end in the sim (issue: recorder and replay): free drive with the virtual teacher while the
+recorder writes MCAP, the file fitted by /dmp/fit_demonstration, then replayed onto the sim arms."""
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from ros_harness import wait_until
+from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info
+from wam_learning_msgs.srv import FitDemonstration, StartRecording
+
+ARMS = ('left', 'right')
+
+
+def test_teach_record_fit_replay(ros_node, processes, tmp_path):
+    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    latest = {}
+    for arm in ARMS:
+        ros_node.create_subscription(JointState, f'/{arm}/wam/joint_states',
+                                     lambda m, arm=arm: latest.__setitem__(arm, np.array(m.position)), 10)
+    processes.start('wam_sim_bridge', 'sim_bridge')
+    processes.start('wam_dmp_node', 'dmp')
+    processes.start('wam_dmp_node', 'recorder', ros_args=('-p', f'output_dir:={tmp_path}'))
+    clients = {'start': ros_node.create_client(StartRecording, '/recorder/start'),
+               'stop': ros_node.create_client(Trigger, '/recorder/stop'),
+               'fit': ros_node.create_client(FitDemonstration, '/dmp/fit_demonstration')}
+    assert wait_until(lambda: all(c.service_is_ready() for c in clients.values()) and len(latest) == 2, 60.0, spin)
+
+    def call(kind, request):
+        future = clients[kind].call_async(request)
+        assert wait_until(future.done, 60.0, spin)
+        return future.result()
+
+    demo = tmp_path / 'teach.mcap'
+    guiding = []
+    ros_node.create_subscription(PointStamped, '/left/wam/teacher_target', guiding.append, 10)
+    teacher = processes.start('wam_sim_bridge', 'virtual_teacher', ros_args=('-p', 'duration:=4.0'))
+    # The demonstration is the guided motion: record from the teacher's first push on.
+    assert wait_until(lambda: bool(guiding), 120.0, spin), processes.log(teacher)
+    started = call('start', StartRecording.Request(path=str(demo)))
+    assert started.success, started.message
+    assert wait_until(lambda: teacher.poll() is not None, 120.0, spin), processes.log(teacher)
+    assert teacher.returncode == 0, processes.log(teacher)
+    stopped = call('stop', Trigger.Request())
+    assert stopped.success and str(demo) in stopped.message
+    info = read_info(demo)
+    assert info.complete and info.message_counts['/left/wam/joint_states'] > 1500
+
+    for arm in ARMS:
+        fit = call('fit', FitDemonstration.Request(mcap_file=str(demo), topic=f'/{arm}/wam/joint_states', dt=0.02))
+        assert fit.success, fit.message
+        assert fit.rms_error < 0.04, fit.message  # 10 basis functions smooth the hand's mm wobbles
+        assert list(fit.parameters.joint_names) == [f'wam_j{i}' for i in range(1, 8)]
+
+    # Move the arms away, then replay the file onto them: they must end where the demonstration ended.
+    final = {arm: load_joint_state_demo(demo, f'/{arm}/wam/joint_states')[1][-1] for arm in ARMS}
+    for arm in ARMS:
+        assert np.max(np.abs(latest[arm] - final[arm])) < 0.02
+    go_home = {arm: ros_node.create_client(Trigger, f'/{arm}/wam/go_home') for arm in ARMS}
+    for arm, client in go_home.items():
+        assert wait_until(client.service_is_ready, 10.0, spin)
+        future = client.call_async(Trigger.Request())
+        assert wait_until(future.done, 10.0, spin) and future.result().success
+    assert wait_until(lambda: all(np.max(np.abs(latest[a] - final[a])) > 0.3 for a in ARMS), 30.0, spin)
+    replay = processes.start('wam_dmp_node', 'replay', ros_args=('-p', f'file:={demo}', '-p', 'mode:=trajectory'))
+    assert wait_until(lambda: replay.poll() is not None, 120.0, spin), processes.log(replay)
+    assert replay.returncode == 0, processes.log(replay)
+    assert wait_until(lambda: all(np.max(np.abs(latest[a] - final[a])) < 0.02 for a in ARMS), 60.0, spin), \
+        {a: np.max(np.abs(latest[a] - final[a])) for a in ARMS}
