@@ -101,3 +101,21 @@ def test_fit_demonstration_from_a_trajectory(dmp_service):
                 FitDemonstration.Request(demonstration=trajectory, dt=-1.0)):
         response = dmp_service('fit', bad)
         assert not response.success and response.message
+
+
+def test_fit_demonstration_from_an_mcap_recording(dmp_service, tmp_path):
+    from demo_files import write_slow_demo
+    from wam_dmp_node.core.demo_sources import load_mcap_demonstrations
+
+    recording = tmp_path / 'demo.mcap'
+    names = {'left': [f'wam_j{i}' for i in range(1, 8)]}
+    write_slow_demo(recording, 'via_point', stretch=2.0, topics={'left': '/left/wam/joint_states'}, joint_names=names)
+    response = dmp_service('fit', FitDemonstration.Request(mcap_file=str(recording), topic='/left/wam/joint_states',
+                                                           dt=0.02))
+    assert response.success, response.message
+    demo = load_mcap_demonstrations(recording, {'left': '/left/wam/joint_states'}, dt=0.02)['left']
+    model = fit_dmp(demo, DmpConfig())
+    assert response.rms_error == pytest.approx(model.fit_rms, rel=1e-9) and response.rms_error < 1e-2
+    np.testing.assert_allclose(response.parameters.weights, model.theta0, rtol=1e-9, atol=1e-9)
+    missing_topic = dmp_service('fit', FitDemonstration.Request(mcap_file=str(recording), topic='/nothing'))
+    assert not missing_topic.success and 'no messages' in missing_topic.message

@@ -113,13 +113,16 @@ def fit_parameters(demo: Demonstration, config: DmpConfig) -> tuple[DmpParameter
     return parameters_of(model), model.fit_rms
 
 
-def config_with_defaults(num_basis: int = 0, regularization: float = -1.0, alpha_z: float = 0.0,
+def config_with_defaults(num_basis: int = 0, regularization: float = 0.0, alpha_z: float = 0.0,
                          beta_z: float = 0.0, alpha_x: float = 0.0,
                          amplitude_scaling: bool = False) -> DmpConfig:
-    """A DmpConfig where 0 (or a negative regularization) means the default of SPEC 4.2–4.3."""
+    """A DmpConfig where 0 means the default of SPEC 4.2–4.3 (as in the service requests).
+
+    A negative regularization asks for none (λ = 0), since 0 already means the default λ = 0.1.
+    """
     base = DmpConfig()
     alpha_z = alpha_z or base.alpha_z
-    return replace(base, num_basis=int(num_basis) or base.num_basis,
-                   regularization=base.regularization if regularization < 0 else float(regularization),
+    lam = base.regularization if regularization == 0 else max(float(regularization), 0.0)
+    return replace(base, num_basis=int(num_basis) or base.num_basis, regularization=lam,
                    alpha_z=float(alpha_z), beta_z=float(beta_z) or alpha_z / 4.0,
                    alpha_x=float(alpha_x) or base.alpha_x, amplitude_scaling=bool(amplitude_scaling))
