@@ -103,9 +103,12 @@ def test_trajectory_mode_reproduces_the_demo(processes, ros_node, tmp_path):
             # A move from the measured pose comes first, at rest.
             assert np.allclose(points[0].positions, measured['left'])
             assert np.allclose(points[0].velocities, 0.0) and times[0] == 0.0
-            points, times, shift = points[1:], times[1:], 0.5
+            # The move takes start_move_duration, or longer where half the velocity limits need it.
+            from wam_dmp_node.core.kinematics import VELOCITY_LIMITS
+            shift = max(0.5, 1.5 * float(np.max(0.2 / (0.5 * VELOCITY_LIMITS))))
+            points, times = points[1:], times[1:]
         demo_times = times - shift
-        assert demo_times[0] == 0.0 and abs(demo_times[-1] - t[-1]) < 1e-9
+        assert abs(demo_times[0]) < 1e-9 and abs(demo_times[-1] - t[-1]) < 1e-9
         # trajectory_dt apart; the last sample is always kept, at least half of it after.
         assert np.all(np.diff(demo_times)[:-1] >= 0.05 - 1e-9)
         assert np.diff(demo_times)[-1] >= 0.025 - 1e-9

@@ -28,10 +28,12 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from wam_dmp_node.core.kinematics import VELOCITY_LIMITS
 from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info, read_messages
 from wam_dmp_node.recorder_node import message_class
 
 MODES = ('topics', 'trajectory')
+START_MOVE_SPEED = 0.5  # fraction of the WAM velocity limits for the move to the demonstration's start
 
 
 def parse_remap(rules: List[str]) -> Dict[str, str]:
@@ -247,7 +249,9 @@ class ReplayNode(Node):
         shift = 0.0
         points = []
         if measured is not None and np.max(np.abs(measured - q[0])) > 1e-3:
-            shift = self.start_move_duration
+            # Long enough that the cubic move (peak speed 1.5 x mean) stays at half the limits.
+            needed = 1.5 * float(np.max(np.abs(q[0] - measured) / (START_MOVE_SPEED * VELOCITY_LIMITS)))
+            shift = max(self.start_move_duration, needed)
             points.append(JointTrajectoryPoint(
                 positions=measured.tolist(), velocities=[0.0] * len(names),
                 time_from_start=_duration_msg(0.0)))

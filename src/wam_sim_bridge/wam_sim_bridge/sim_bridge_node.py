@@ -5,8 +5,13 @@ Per arm, in namespace ``<ns>`` (default ``/left/wam`` and ``/right/wam``):
   pose          geometry_msgs/PoseStamped  flange pose in the world (= left base) frame
   move_is_done  std_msgs/Bool          false while a trajectory or go_home runs (published at status_rate)
   joint_trajectory  trajectory_msgs/JointTrajectory  command; validated (SPEC 11), rejections logged
-  teacher_wrench    geometry_msgs/WrenchStamped  world-frame force on the flange (virtual teacher);
-                    applied for teacher_force_timeout s after each message, so a dead teacher lets go
+  teacher_target    geometry_msgs/PointStamped  where a teaching hand pulls the flange (virtual
+                    teacher): a spring-damper (teacher_stiffness, teacher_damping) toward the target,
+                    extrapolated at its velocity, computed every control tick from the simulated
+                    flange state, so the hand's impedance is not delayed by the transport
+  teacher_wrench    geometry_msgs/WrenchStamped  world-frame force on the flange (an external push);
+                    both are applied for teacher_force_timeout s after each message, so a dead
+                    teacher lets go
   go_home (std_srvs/Trigger), hold_joint_pos (std_srvs/SetBool, false = free drive),
   gravity_comp (std_srvs/SetBool)
 Node-wide: ``/sim_bridge/execute_rollouts`` (wam_learning_msgs/srv/ExecuteRollouts), rejection
@@ -35,7 +40,7 @@ import time
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -120,6 +125,8 @@ class SimBridgeNode(Node):
             "teacher_force_timeout", 0.1, "a teacher wrench is applied this long after its message (s)"
         ))
         self.max_force = float(p("teacher_max_force", 300.0, "teacher force norm is clipped to this (N)"))
+        self.hand_stiffness = float(p("teacher_stiffness", 1000.0, "teaching hand spring toward teacher_target (N/m)"))
+        self.hand_damping = float(p("teacher_damping", 40.0, "teaching hand damper toward the target velocity (N s/m)"))
         self.rollout_timeout = float(p("rollout_timeout", 600.0, "longest wait for one execute_rollouts batch (s)"))
         use_worker = bool(p(
             "rollout_worker_process", True, "run batch rollouts in a child process (false: in this process)"
@@ -144,6 +151,8 @@ class SimBridgeNode(Node):
         self._tau = np.zeros_like(self._q)
         self._state_lock = threading.Lock()
         self._wrench = [(np.zeros(3), -math.inf) for _ in self.arm_names]
+        # Per arm: target position, its velocity, its stamp (s) and when it arrived (monotonic s).
+        self._hand = [(np.zeros(3), np.zeros(3), -math.inf, -math.inf) for _ in self.arm_names]
         self._rollouts = RolloutWorker(**world_kwargs) if use_worker else RolloutEngine(**world_kwargs)
         self._rollout_lock = threading.Lock()
 
@@ -161,6 +170,10 @@ class SimBridgeNode(Node):
             )
             self.create_subscription(
                 WrenchStamped, f"{ns}/teacher_wrench", lambda m, b=b: self._on_wrench(b, m), LATEST_QOS,
+                callback_group=cbg,
+            )
+            self.create_subscription(
+                PointStamped, f"{ns}/teacher_target", lambda m, b=b: self._on_hand_target(b, m), LATEST_QOS,
                 callback_group=cbg,
             )
             self.create_service(Trigger, f"{ns}/go_home", lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg)
@@ -223,6 +236,10 @@ class SimBridgeNode(Node):
                 for b, (force, t_rx) in enumerate(self._wrench):
                     if now - t_rx < self.force_timeout:
                         w.apply_flange_force(b, force)
+                for b, (target, target_velocity, _, t_rx) in enumerate(self._hand):
+                    if now - t_rx < self.force_timeout:
+                        w.apply_flange_force(b, self._hand_force(b, target + target_velocity * (now - t_rx),
+                                                                 target_velocity))
                 with self._state_lock:
                     self._q, self._qd, self._tau = q, qd, tau
                 poses = [w.flange_pose(b) for b in range(len(self.arm_names))]
@@ -281,6 +298,24 @@ class SimBridgeNode(Node):
             self._reject(b, str(exc))
         except Exception as exc:
             self._reject(b, f"{type(exc).__name__}: {exc}")
+
+    def _on_hand_target(self, b: int, msg: PointStamped) -> None:
+        x = np.array([msg.point.x, msg.point.y, msg.point.z], float)
+        if not np.all(np.isfinite(x)):
+            self.get_logger().warn(f"{self.arm_names[b]}: non-finite teacher target dropped")
+            return
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        previous, _, previous_stamp, _ = self._hand[b]
+        gap = stamp - previous_stamp
+        velocity = (x - previous) / gap if 0.0 < gap < 0.1 else np.zeros(3)
+        self._hand[b] = (x, velocity, stamp, time.monotonic())
+
+    def _hand_force(self, b: int, target: np.ndarray, target_velocity: np.ndarray) -> np.ndarray:
+        """Spring-damper of a teaching hand on the simulated flange, clipped to teacher_max_force."""
+        x, v = self.world.flange_motion(b)
+        f = self.hand_stiffness * (target - x) + self.hand_damping * (target_velocity - v)
+        norm = float(np.linalg.norm(f))
+        return f * (self.max_force / norm) if norm > self.max_force else f
 
     def _on_wrench(self, b: int, msg: WrenchStamped) -> None:
         f = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z], float)

@@ -6,10 +6,10 @@ Sequence (each wait bounded, failure = error log and exit code 1):
     joint_trajectory from the measured pose, and wait until they are there;
  3. put the arms in free drive itself (``hold_joint_pos`` false);
  4. guide both flanges along the scripted path (core.teacher.MirrorPath: a two-hand motion
-    mirror-symmetric about the cell plane x = l1 / 2) with a spring-damper toward the moving
-    target, recomputed on every joint_states message and sent as geometry_msgs/WrenchStamped
-    (world frame force at the flange) on ``<ns>/teacher_wrench``; the current target is also
-    published on ``<ns>/teacher_target`` (geometry_msgs/PointStamped) for recording and checks;
+    mirror-symmetric about the cell plane x = l1 / 2): the hands' current targets go out on
+    ``<ns>/teacher_target`` (geometry_msgs/PointStamped, world frame) at target_rate, and the
+    bridge pulls each flange toward its target with a hand's spring-damper (its
+    teacher_stiffness, teacher_damping), as a person's hands would;
  5. after the path: stop pushing, ``hold_joint_pos`` true when hold_at_end (default), log the
     path error and exit 0.
 """
@@ -23,9 +23,9 @@ import time
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -36,8 +36,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wam_dmp_node.core import kinematics as kin
 
 from .core.controller import interpolate, min_jerk_move
-from .core.teacher import MirrorPath, flange_state, spring_force, start_configurations
-from .sim_bridge_node import LATEST_QOS, STATE_QOS, _duration
+from .core.teacher import MirrorPath, start_configurations
+from .sim_bridge_node import STATE_QOS, _duration
 
 ARMS = ("left", "right")
 
@@ -65,8 +65,7 @@ class VirtualTeacherNode(Node):
         self.seed = np.array(p(
             "ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0], "left arm IK seed and rest pose for the path start (rad)"
         ), float)
-        self.stiffness = float(p("stiffness", 300.0, "spring toward the moving target (N/m)"))
-        self.damping = float(p("damping", 10.0, "damper toward the target velocity (N s/m)"))
+        target_rate = float(p("target_rate", 200.0, "rate of the hand targets sent while guiding (Hz)"))
         self.prepare_speed = float(p(
             "prepare_speed_fraction", 0.3, "peak joint speed of the move to the path start, fraction of the limits"
         ))
@@ -76,25 +75,23 @@ class VirtualTeacherNode(Node):
         self.bases = [cell.base(a) for a in ARMS]
         self._lock = threading.Lock()
         self._q: list[np.ndarray | None] = [None, None]
-        self._qd: list[np.ndarray | None] = [None, None]
         self._guide_t0: float | None = None
         self._errors: list[float] = []
         cbg = ReentrantCallbackGroup()
-        state_group = MutuallyExclusiveCallbackGroup()  # forces computed in message order
-        self.pub_wrench, self.pub_target, self.pub_traj, self.hold_clients = [], [], [], []
+        self.pub_target, self.pub_traj, self.hold_clients = [], [], []
         for b, ns in enumerate(namespaces):
             ns = "/" + ns.strip("/")
             self.create_subscription(
                 JointState, f"{ns}/joint_states", lambda m, b=b: self._on_state(b, m),
-                # Depth 1: the spring always acts on the newest state, never on a backlog
-                # (a soft spring, see the stiffness default, tolerates the remaining latency).
+                # Depth 1: only the newest state matters (for the path error and the start move).
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST),
-                callback_group=state_group,
+                callback_group=cbg,
             )
-            self.pub_wrench.append(self.create_publisher(WrenchStamped, f"{ns}/teacher_wrench", LATEST_QOS))
+            # The bridge pulls each flange toward these targets with the hand's spring-damper.
             self.pub_target.append(self.create_publisher(PointStamped, f"{ns}/teacher_target", STATE_QOS))
             self.pub_traj.append(self.create_publisher(JointTrajectory, f"{ns}/joint_trajectory", STATE_QOS))
             self.hold_clients.append(self.create_client(SetBool, f"{ns}/hold_joint_pos", callback_group=cbg))
+        self.create_timer(1.0 / target_rate, self._send_targets, callback_group=cbg)
         self.exit_code: int | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._script, name="teacher_script", daemon=True)
@@ -109,35 +106,29 @@ class VirtualTeacherNode(Node):
         try:
             idx = [list(msg.name).index(n) for n in kin.JOINT_NAMES]
             q = np.asarray(msg.position, float)[idx]
-            qd = np.asarray(msg.velocity, float)[idx] if len(msg.velocity) else np.zeros(7)
         except (ValueError, IndexError):
             return
         with self._lock:
-            self._q[b], self._qd[b] = q, qd
-            t0 = self._guide_t0
+            self._q[b] = q
+
+    def _send_targets(self) -> None:
+        """While guiding: where both hands are along the path now, and how far the flanges are from it."""
+        with self._lock:
+            t0, q = self._guide_t0, list(self._q)
         if t0 is None:
             return
         t = time.monotonic() - t0
-        xt, vt = self.path.targets(t)
-        x, v = flange_state(q, qd, self.bases[b])
-        # The state is already `age` old when the force is computed (transport and queueing on a
-        # busy machine): act on its extrapolation, so the spring does not push on a stale pose.
-        now = self.get_clock().now()
-        age = min(max((now.nanoseconds - (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)) * 1e-9, 0.0), 0.05)
-        x_pred = x + v * age
-        f = spring_force(x_pred, v, xt[b], vt[b], self.stiffness, self.damping)
-        stamp = now.to_msg()
-        w = WrenchStamped()
-        w.header.stamp, w.header.frame_id = stamp, "world"
-        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(c) for c in f)
-        self.pub_wrench[b].publish(w)
-        pt = PointStamped()
-        pt.header.stamp, pt.header.frame_id = stamp, "world"
-        pt.point.x, pt.point.y, pt.point.z = (float(c) for c in xt[b])
-        self.pub_target[b].publish(pt)
-        if t <= self.path.duration:
-            with self._lock:
-                self._errors.append(float(np.linalg.norm(x - xt[b])))
+        xt, _ = self.path.targets(t)
+        stamp = self.get_clock().now().to_msg()
+        for b, publisher in enumerate(self.pub_target):
+            pt = PointStamped()
+            pt.header.stamp, pt.header.frame_id = stamp, "world"
+            pt.point.x, pt.point.y, pt.point.z = (float(c) for c in xt[b])
+            publisher.publish(pt)
+            if t <= self.path.duration and q[b] is not None:
+                error = float(np.linalg.norm(kin.flange_positions(q[b], self.bases[b]) - xt[b]))
+                with self._lock:
+                    self._errors.append(error)
 
     # --- the script ----------------------------------------------------------------------
 

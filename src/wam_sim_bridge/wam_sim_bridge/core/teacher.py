@@ -61,19 +61,6 @@ class MirrorPath:
         return np.stack([p, pr], axis=-2), np.stack([v, vr], axis=-2)
 
 
-def flange_state(q: np.ndarray, qd: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Flange position and linear velocity (world frame) from joint states via DH FK and the Jacobian."""
-    J = kin.jacobian(q, base)
-    return kin.flange_positions(q, base), J[:3] @ np.asarray(qd, float)
-
-
-def spring_force(
-    x: np.ndarray, v: np.ndarray, x_target: np.ndarray, v_target: np.ndarray, stiffness: float, damping: float
-) -> np.ndarray:
-    """Hand force of a spring-damper toward a moving target: K (x_t - x) + D (v_t - v)."""
-    return stiffness * (np.asarray(x_target) - x) + damping * (np.asarray(v_target) - v)
-
-
 def start_configurations(path: MirrorPath, q_seed: np.ndarray) -> np.ndarray:
     """Joint poses (2, 7) with both flanges at the path start: left by IK, right by the joint mirror (SPEC 3.2)."""
     ik = kin.inverse_kinematics(path.left_start, q_seed, q_rest=q_seed)

@@ -147,6 +147,11 @@ class CellWorld:
         self.client.stepSimulation()
         self.time += self.control_period
 
+    def flange_motion(self, b: int) -> tuple[np.ndarray, np.ndarray]:
+        """Arm b's flange position (3,) and linear velocity (3,) in the world frame."""
+        s = self.client.getLinkState(self.bodies[b], FLANGE_LINK, computeLinkVelocity=1, computeForwardKinematics=True)
+        return np.asarray(s[4]), np.asarray(s[6])
+
     def flange_pose(self, b: int) -> tuple[np.ndarray, np.ndarray]:
         """Arm b's flange position (3,) and quaternion (x, y, z, w) in the world frame."""
         s = self.client.getLinkState(self.bodies[b], FLANGE_LINK, computeForwardKinematics=True)
