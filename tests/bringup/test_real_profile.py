@@ -18,10 +18,14 @@ NAMES = {arm: [f'{arm}_j{i}' for i in range(1, 8)] for arm in ('left', 'right')}
 def test_robot_episode_against_standin_drivers(ros_node, processes, tmp_path):
     driver = processes.start_command([sys.executable, str(HERE / 'standin_driver.py')], 'standin_driver')
     demo = tmp_path / 'demo.mcap'
-    write_slow_demo(demo, 'via_point', stretch=3.0, topics={'left': '/joint_states'}, joint_names=NAMES)
+    # Four times slower than the task's 1 s motion, so that most perturbed rollouts stay within the WAM's
+    # velocity limits (the others are rejected before sending, as they must be).
+    write_slow_demo(demo, 'via_point', stretch=4.0, topics={'left': '/joint_states'}, joint_names=NAMES)
     cell = processes.start('wam_bringup', 'cell', 'real_ros2_control',
                            '--set', f'learner.output_dir={tmp_path / "episodes"}',
-                           '--set', 'learner.start_speed_fraction=0.5')
+                           '--set', 'learner.start_speed_fraction=0.5',
+                           # The stand-in is a Python process on a busy test machine, not a 500 Hz driver.
+                           '--set', 'learner.state_timeout=5.0')
     learner = LearnerClient(ros_node)
     assert learner.wait_ready(30.0), processes.log(cell)
     response = learner.start(task='via_point', demo_file=str(demo), backend='robot', num_updates=2,
@@ -35,7 +39,7 @@ def test_robot_episode_against_standin_drivers(ros_node, processes, tmp_path):
     assert json.loads((folder / 'config.json').read_text())['backend'] == 'robot'
     executed = [m for m in read_messages(folder / 'learned_motion.mcap') if m.topic == '/learned/left/executed']
     commanded = [m for m in read_messages(folder / 'learned_motion.mcap') if m.topic == '/learned/left/commanded']
-    assert len(executed) == len(commanded) >= 290  # 2.97 s of demonstration at dt = 0.01
+    assert len(executed) == len(commanded) >= 390  # 3.96 s of demonstration at dt = 0.01
     error = max(np.abs(np.subtract(e.message.position, c.message.position)).max()
                 for e, c in zip(executed[5:-5], commanded[5:-5]))
     assert error < 0.05, f'the stand-in follows commands exactly; executed differs by {error} rad'

@@ -30,6 +30,7 @@ from wam_learning_msgs.srv import ExecuteRollouts
 Trajectories = Mapping[str, Rollouts]
 ARMS = ('left', 'right')
 DISCOVERY_TIMEOUT = 10.0  # s, for a new subscription to match the driver's publisher
+ARRIVAL_TIMEOUT = 3.0  # s after a move to the start pose has ended, for the arm to get there
 
 
 class BackendError(RuntimeError):
@@ -215,10 +216,13 @@ class RobotBackend:
             except TrajectoryRejected as error:
                 raise BackendError(f'the move of the {arm} arm to the start pose is invalid: {error}') from error
         self._send_and_record(commands, duration)
+        # A driver settles on its own time (latency, its tracking): give it a bounded while to arrive.
+        deadline = time.monotonic() + ARRIVAL_TIMEOUT
         for arm, start in starts.items():
-            gap = np.max(np.abs(self.measured(arm) - start))
-            if gap > self.start_tolerance:
-                raise BackendError(f'the {arm} arm did not reach the start pose (off by {gap:.3f} rad)')
+            while (gap := float(np.max(np.abs(self.measured(arm) - start)))) > self.start_tolerance:
+                if time.monotonic() > deadline:
+                    raise BackendError(f'the {arm} arm did not reach the start pose (off by {gap:.3f} rad)')
+                time.sleep(0.02)
 
     def _send_and_record(self, commands: Mapping[str, JointTrajectory], duration: float) -> dict[str, _Recording]:
         with self._lock:
