@@ -20,9 +20,14 @@ def dmp_service(ros_node, processes):
         processes.log(proc)
 
     def call(kind, request):
-        future = clients[kind].call_async(request)
-        assert wait_until(future.done, 30.0, spin), f'{kind} timed out'
-        return future.result()
+        # A response can be lost while discovery still matches the server's reply writer to this
+        # client; both services are pure functions, so asking again is safe.
+        for _ in range(3):
+            future = clients[kind].call_async(request)
+            if wait_until(future.done, 10.0, spin):
+                return future.result()
+            clients[kind].remove_pending_request(future)
+        raise AssertionError(f'{kind}: no response to three requests')
 
     yield call
     assert proc.poll() is None, 'the dmp node died during the test'

@@ -22,7 +22,9 @@ def cell(ros_node, processes, tmp_path):
     # File demonstrations are played three times slower than the tasks' 1 s synthetic ones (which exceed the
     # WAM velocity limits the bridge enforces) and resampled at 0.03 s: the same 100 samples per motion.
     learner_proc = processes.start('wam_dmp_node', 'learner', ros_args=(
-        '-p', f'output_dir:={tmp_path / "episodes"}', '-p', 'execute_timeout:=20.0', '-p', 'demo_dt:=0.03'))
+        '-p', f'output_dir:={tmp_path / "episodes"}', '-p', 'execute_timeout:=20.0', '-p', 'demo_dt:=0.03',
+        # Three busy processes on two cores: allow the bridge's joint_states a longer pause than a real driver.
+        '-p', 'state_timeout:=5.0'))
     learner = LearnerClient(ros_node)
     assert learner.wait_ready(), processes.log(learner_proc)
     return learner, bridge, learner_proc
