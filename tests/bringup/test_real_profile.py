@@ -8,7 +8,6 @@ import numpy as np
 
 from demo_files import write_slow_demo
 from learner_client import LearnerClient
-from ros_harness import wait_until
 from wam_dmp_node.core.mcap_io import read_messages
 
 HERE = Path(__file__).resolve().parent

@@ -1,6 +1,5 @@
 """The virtual teacher guides both free-driven flanges along its scripted path (SPEC 1, 13)."""
 
-import time
 
 import numpy as np
 import pytest
