@@ -312,11 +312,15 @@ class Episode:
         return rewards, valid
 
     def _mean_planned(self) -> Rollouts:
-        return self.model.integrate(self._full_weights(self.policy.mean[None], None))
+        return self.model.integrate(self.mean_joint_weights())
 
     def mean_reward(self) -> float:
         """Reward of the policy mean mu (the thesis's learning-curve value), through `execute`."""
         return float(self._rewards(self._mean_planned())[0][0])
+
+    def mean_joint_weights(self) -> np.ndarray:
+        """Joint-space DMP weights (d*Nf,) of the policy mean, latent ones mapped through Omega (42)."""
+        return self._full_weights(self.policy.mean[None], None)[0]
 
     def mean_trajectories(self) -> Trajectories:
         """Planned trajectories of the mean, arm -> Rollouts of shape (1, Nt, 7)."""

@@ -93,7 +93,7 @@ class EpisodeFolder:
 def learned_parameters(episode: Episode) -> dict[str, DmpParameterSet]:
     """DMP parameters of the policy mean, per learning arm (joint-space weights)."""
     model = episode.model
-    weights = episode._full_weights(episode.policy.mean[None], None)[0]
+    weights = episode.mean_joint_weights()
     nf = model.config.num_basis
     out = {}
     for i, arm in enumerate(episode.learners):
