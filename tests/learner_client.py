@@ -30,7 +30,22 @@ class LearnerClient:
         self.node.executor_for_test.spin_once(timeout_sec=0.05)
 
     def wait_ready(self, timeout: float = 30.0) -> bool:
-        return wait_until(lambda: all(c.service_is_ready() for c in self.clients.values()), timeout, self.spin)
+        """Services discovered and answering: a reply can be lost while discovery still matches the
+        server's reply writer to this client, so each service first gets a request it refuses
+        (changing nothing), repeated until answered."""
+        if not wait_until(lambda: all(c.service_is_ready() for c in self.clients.values()), timeout, self.spin):
+            return False
+        probes = {'start': StartEpisode.Request(), 'cancel': CancelEpisode.Request(episode_id='no such episode'),
+                  'status': GetEpisodeStatus.Request(episode_id='no such episode')}
+        for kind, request in probes.items():
+            for _ in range(5):
+                future = self.clients[kind].call_async(request)
+                if wait_until(future.done, 5.0, self.spin):
+                    break
+                self.clients[kind].remove_pending_request(future)
+            else:
+                return False
+        return True
 
     def call(self, kind: str, request, timeout: float = 30.0):
         future = self.clients[kind].call_async(request)

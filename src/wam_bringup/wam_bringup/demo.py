@@ -91,6 +91,23 @@ class DemoClient:
                 raise RuntimeError(f'a node of the cell died while waiting for {what}')
             self.executor.spin_once(timeout_sec=0.1)
 
+    def probe(self, existing_file: Path) -> None:
+        """Make sure each service answers this client: a reply can be lost while discovery still
+        matches the server's reply writer, so first send requests that are refused (changing
+        nothing) until each is answered."""
+        refused = {'record': {'path': str(existing_file)}, 'stop': {}, 'fit': {}, 'learn': {}}
+        for kind, fields in refused.items():
+            for _ in range(5):
+                future = self.clients[kind].call_async(self.types[kind].Request(**fields))
+                deadline = time.monotonic() + 5.0
+                while not future.done() and time.monotonic() < deadline:
+                    self.executor.spin_once(timeout_sec=0.1)
+                if future.done():
+                    break
+                self.clients[kind].remove_pending_request(future)
+            else:
+                raise RuntimeError(f'{self.clients[kind].srv_name} does not answer')
+
     def call(self, kind: str, timeout: float = 60.0, **fields):
         request = self.types[kind].Request(**fields)
         future = self.clients[kind].call_async(request)
@@ -154,7 +171,8 @@ def run(out: Path) -> int:
     try:
         client.spin_until(lambda: all(c.service_is_ready() for c in client.clients.values())
                           and min(client.states.values()) > 100, 90.0, 'the cell to come up', alive)
-        log('cell up: joint_states flowing for both arms')
+        client.probe(out / 'logs' / 'sim_bridge.log')
+        log('cell up: joint_states flowing for both arms, services answering')
         cmd = [str(find_executable('wam_sim_bridge', 'virtual_teacher')), '--ros-args']
         for key, value in TEACHER.items():
             cmd += ['-p', f'{key}:={value}']
