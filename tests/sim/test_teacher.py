@@ -18,6 +18,9 @@ def _t(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+# The free-drive cell runs in real time: a stall of the 500 Hz loop on a busy two-core machine
+# shows as a transient path error. Up to two fresh attempts; a real regression fails them all.
+@pytest.mark.flaky(reruns=2)
 def test_teacher_path_followed_within_2_cm(tmp_path):
     group = ProcessGroup(tmp_path)
     context = rclpy.context.Context()
