@@ -18,10 +18,9 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Duration as DurationMsg
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
@@ -30,6 +29,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_dmp_node.core.kinematics import VELOCITY_LIMITS
 from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info, read_messages
+from wam_dmp_node.node_main import run_node
 from wam_dmp_node.recorder_node import message_class
 
 MODES = ('topics', 'trajectory')
@@ -171,6 +171,10 @@ class ReplayNode(Node):
         self._stop.set()
         self._thread.join(timeout=2.0)
 
+    def destroy_node(self) -> None:
+        self.stop()
+        super().destroy_node()
+
     # ------------------------------------------------------------------ topics mode
     def _prepare_topics(self) -> None:
         messages = list(read_messages(self.file, topics=self.topics, decode=False))
@@ -288,29 +292,8 @@ class ReplayNode(Node):
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    executor = SingleThreadedExecutor()
-    code = 0
-    try:
-        node = ReplayNode()
-        executor.add_node(node)
-        while not node.done.is_set():
-            executor.spin_once(timeout_sec=0.05)
-        code = node.exit_code
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:
-        print(f'replay: {err}', file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            node.stop()
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(ReplayNode, args, make_executor=SingleThreadedExecutor,
+                    finished=lambda node: node.done.is_set())
 
 
 if __name__ == '__main__':

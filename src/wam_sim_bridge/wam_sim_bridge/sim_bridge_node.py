@@ -32,21 +32,17 @@ from __future__ import annotations
 
 import gc
 import math
-import signal
 import sys
 import threading
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
@@ -54,6 +50,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wam_dmp_node.core import kinematics as kin
 from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, validate_trajectory
+from wam_dmp_node.node_main import run_node
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
 
@@ -427,32 +424,20 @@ class SimBridgeNode(Node):
         super().destroy_node()
 
 
+def _bridge_with_frozen_heap() -> SimBridgeNode:
+    node = SimBridgeNode()
+    # The start-up heap (~65k objects: pybullet, scipy, rclpy) never becomes garbage; left in
+    # the collector, each full collection walks it with the GIL held, a 40-60 ms stall of
+    # the 500 Hz loop, and the objects of every rollout batch bring the next one closer.
+    gc.freeze()
+    return node
+
+
 def main(args=None) -> int:
-    """Jazzy main() idiom; SIGINT (rclpy) and SIGTERM (handler below) both end with exit code 0."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    """Jazzy main() idiom (wam_dmp_node.node_main.run_node): SIGINT and SIGTERM exit 0."""
     # Short GIL slices keep the physics thread on its deadlines while callbacks run.
     sys.setswitchinterval(5e-4)
-    node = None
-    executor = MultiThreadedExecutor(num_threads=4)
-    try:
-        node = SimBridgeNode()
-        # The start-up heap (~65k objects: pybullet, scipy, rclpy) never becomes garbage; left in
-        # the collector, each full collection walks it with the GIL held, a 40-60 ms stall of
-        # the 500 Hz loop, and the objects of every rollout batch bring the next one closer.
-        gc.freeze()
-        executor.add_node(node)
-        while rclpy.ok() and not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(_bridge_with_frozen_heap, args)
 
 
 if __name__ == "__main__":

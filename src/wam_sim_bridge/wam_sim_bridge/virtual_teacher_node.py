@@ -16,24 +16,22 @@ Sequence (each wait bounded, failure = error log and exit code 1):
 
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wam_dmp_node.core import kinematics as kin
+from wam_dmp_node.node_main import run_node
 
 from .core.controller import interpolate, min_jerk_move
 from .core.teacher import MirrorPath, start_configurations
@@ -210,26 +208,8 @@ class VirtualTeacherNode(Node):
 
 def main(args=None) -> int:
     """Jazzy main() idiom; ends by itself after the demonstration (0), on error (1), SIGINT/SIGTERM (0)."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    node = None
-    code = 0
-    executor = MultiThreadedExecutor(num_threads=3)
-    try:
-        node = VirtualTeacherNode()
-        executor.add_node(node)
-        while rclpy.ok() and not stop.is_set() and node.exit_code is None:
-            executor.spin_once(timeout_sec=0.1)
-        code = node.exit_code or 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(VirtualTeacherNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=3),
+                    finished=lambda node: node.exit_code is not None)
 
 
 if __name__ == "__main__":
