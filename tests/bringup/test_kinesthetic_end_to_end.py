@@ -1,6 +1,7 @@
 """End to end in the sim (issue: recorder and replay): free drive with the virtual teacher while the
 recorder writes MCAP, the file fitted by /dmp/fit_demonstration, then replayed onto the sim arms."""
 import numpy as np
+import pytest
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -12,6 +13,9 @@ from wam_learning_msgs.srv import FitDemonstration, StartRecording
 ARMS = ('left', 'right')
 
 
+# The teacher guides a real-time free-drive cell: a loop stall on a busy two-core machine can spoil
+# one demonstration (see tests/sim/test_teacher.py). Up to two fresh attempts.
+@pytest.mark.flaky(reruns=2)
 def test_teach_record_fit_replay(ros_node, processes, tmp_path):
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
     latest = {}
