@@ -42,6 +42,10 @@ def test_node_starts_and_exits_cleanly(ros_node, processes, tmp_path, package, e
     assert node_name in _node_names(ros_node)
     code = processes.stop(proc, sig=sig, timeout=10.0)
     assert code == 0, f'{executable} exit code {code} on {sig!r}:\n{processes.log(proc)}'
+    # An ordinary shutdown is no fault: nothing at ERROR or FATAL in the log.
+    bad = [line for line in processes.log(proc).splitlines() if '[ERROR]' in line or '[FATAL]' in line
+           or 'Traceback' in line]
+    assert not bad, f'{executable} logged on {sig!r}:\n' + '\n'.join(bad)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])

@@ -43,7 +43,7 @@ class DemoClient:
 
     def __init__(self) -> None:
         import rclpy
-        from geometry_msgs.msg import PointStamped
+        from nav_msgs.msg import Path
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
@@ -63,7 +63,7 @@ class DemoClient:
         self.node.create_subscription(EpisodeResult, '/learner/episode_result',
                                       lambda msg: self.results.__setitem__(msg.episode_id, msg), latched)
         self.guiding = False
-        self.node.create_subscription(PointStamped, '/left/wam/teacher_target',
+        self.node.create_subscription(Path, '/left/wam/teacher_path',
                                       lambda _msg: setattr(self, 'guiding', True), 10)
         for arm in self.states:
             self.node.create_subscription(JointState, f'/{arm}/wam/joint_states',

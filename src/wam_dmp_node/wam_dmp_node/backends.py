@@ -231,13 +231,22 @@ class RobotBackend:
         for arm, msg in commands.items():
             msg.header.stamp = self.node.get_clock().now().to_msg()
             self._publishers[arm].publish(msg)
-        deadline = start + duration + self.settle_time
-        while time.monotonic() < deadline:
+        # The rollout lasts until the drivers' own stamps (sim time in the sim) have covered it: a
+        # machine that runs the simulation slower than the wall clock must not cut it short.
+        end = sent + duration + self.settle_time
+        wall_bound = start + 10.0 * (duration + self.settle_time) + self.state_timeout
+        while True:
             time.sleep(0.01)
             with self._lock:
                 silent = [a for a in commands if (self._latest.get(a, (0,))[0] < time.monotonic() - self.state_timeout)]
+                covered = all(self._recording[a].stamps and self._recording[a].stamps[-1] >= end for a in commands)
             if silent:
                 raise BackendError(f'joint_states stopped during execution ({", ".join(silent)})')
+            if covered:
+                break
+            if time.monotonic() > wall_bound:
+                raise BackendError(f'the drivers\' stamps did not cover the {duration + self.settle_time:.2f} s '
+                                   'rollout (is their clock the node\'s? use_sim_time in the sim)')
         with self._lock:
             recording, self._recording = self._recording, None
         for rec in recording.values():

@@ -14,6 +14,7 @@ from wam_dmp_node.conversions import (demonstration_from_trajectory, parameters_
 from wam_dmp_node.core.demo_sources import demonstration_from_samples
 from wam_dmp_node.core.demonstration import Demonstration, resample
 from wam_dmp_node.core.mcap_io import load_joint_state_demo
+from wam_dmp_node.core.trajectory_validation import time_scale_needed
 from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters
 from wam_dmp_node.node_main import run_node
 from wam_learning_msgs.srv import FitDemonstration, GenerateTrajectory
@@ -59,13 +60,19 @@ class DmpNode(Node):
             if not demo.is_uniform or abs(demo.dt - dt) > 1e-9:
                 demo = resample(demo, dt)
             params, rms = fit_parameters(demo, config)
+            # A report: demonstrations are time-scaled where they are played (replay, the learner).
+            scale = time_scale_needed(demo.t, demo.positions, demo.velocities, joint_names=demo.joint_names)
         except (ValueError, OSError, KeyError, ArithmeticError) as error:
             return self._refuse(response, str(error))
         response.success = True
         response.parameters = parameters_to_msg(params)
         response.rms_error = rms
+        response.time_scale = scale.factor
         response.message = (f'fitted {len(params.joint_names)} joints x {config.num_basis} basis over '
                             f'{demo.num_steps} samples; refit RMS {rms:.4g} rad')
+        if scale.factor > 1.0:
+            response.message += f'; faster than the arm: play {scale.factor:.3f}x slower ({scale.describe()})'
+            self.get_logger().info(response.message)
         return response
 
     def _demonstration(self, request: FitDemonstration.Request, dt: float) -> Demonstration:

@@ -10,6 +10,7 @@ rollouts, the episode folder (core.episode_files) and the messages.
 """
 from __future__ import annotations
 
+import json
 import sys
 import threading
 import traceback
@@ -22,11 +23,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from wam_dmp_node.backends import BackendError, RobotBackend, SimBackend
 from wam_dmp_node.conversions import parameters_to_msg
-from wam_dmp_node.core.demo_sources import load_demonstrations
+from wam_dmp_node.core.demo_sources import load_demonstrations, time_scaled
 from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.episode_files import (EpisodeFolder, learned_parameters, new_episode_id,
                                              resume)
 from wam_dmp_node.core.kinematics import JOINT_NAMES
+from wam_dmp_node.core.trajectory_validation import DEFAULT_LIMIT_MARGIN
 from wam_dmp_node.core.tasks import get_task
 from wam_dmp_node.node_main import run_node
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
@@ -44,6 +46,7 @@ class _Running:
 
     def __init__(self, episode_id: str, episode: Episode, folder: EpisodeFolder, backend_name: str) -> None:
         self.episode_id, self.episode, self.folder, self.backend_name = episode_id, episode, folder, backend_name
+        self.demo_time_scale = 1.0
         self.cancel = threading.Event()
         self.thread: threading.Thread | None = None
 
@@ -68,6 +71,10 @@ class LearnerNode(Node):
                                    f'the driver\'s names of the {arm} arm\'s joints, in order wam_j1..wam_j7')
                             for arm in ARMS}
         self.demo_dt = p('demo_dt', 0.01, 'resampling period (s) of file demonstrations')
+        self.time_scaling = p('time_scaling', True, 'sim/robot backends: slow a demonstration faster than '
+                              'the arm down uniformly before the fit (false: refuse it)')
+        self.limit_margin = p('limit_margin', DEFAULT_LIMIT_MARGIN, 'time-scaled demonstrations use at most '
+                              'this fraction of the velocity and acceleration limits')
         self.dry_run = p('dry_run', False, 'robot backend: validate and log each rollout, send nothing')
         self.start_speed_fraction = p('start_speed_fraction', 0.2,
                                       'robot backend: speed of the move to the start pose, fraction of limits')
@@ -155,9 +162,12 @@ class LearnerNode(Node):
         backend = request.backend or 'kinematic'
         if backend not in BACKENDS:
             raise ValueError(f'unknown backend {backend!r}; choose one of {", ".join(BACKENDS)}')
+        demo_time_scale = 1.0
         if request.resume_from:
             episode, folder_path = resume(request.resume_from)
             episode_id = folder_path.name
+            saved = json.loads((folder_path / 'config.json').read_text())
+            demo_time_scale = float(saved.get('demo_time_scale', 1.0))
             if episode.done:
                 raise ValueError(f'episode {episode_id} already finished its {episode.config.num_updates} updates')
         else:
@@ -174,13 +184,28 @@ class LearnerNode(Node):
                 task = get_task(config.task)
                 topics = {arm: self.joint_state_topics[arm] for arm in task.arms}
                 demos = load_demonstrations(request.demo_file, topics, self.demo_dt, self.joint_names)
+                if backend != 'kinematic':
+                    demos, demo_time_scale = self._within_limits(demos)
             episode = Episode(config, demonstrations=demos)
             episode_id = new_episode_id(config.task, config.seed)
             folder_path = self.output_dir / episode_id
         folder = EpisodeFolder(folder_path, episode, {
             'backend': backend, 'demo_file': request.demo_file, 'resume_from': request.resume_from,
-            'episode_id': episode_id})
-        return _Running(episode_id, episode, folder, backend)
+            'episode_id': episode_id, 'demo_time_scale': demo_time_scale})
+        running = _Running(episode_id, episode, folder, backend)
+        running.demo_time_scale = demo_time_scale
+        return running
+
+    def _within_limits(self, demos):
+        """A demonstration faster than the arm is slowed down before the fit, or refused (time_scaling false)."""
+        scaled, scale = time_scaled(demos, self.demo_dt, self.limit_margin)
+        if scale.factor > 1.0:
+            if not self.time_scaling:
+                raise ValueError(f'the demonstration is faster than the arm: {scale.describe()}; '
+                                 'set time_scaling true to slow it down')
+            self.get_logger().info(f'demonstration time-scaled by {scale.factor:.3f} before the fit: '
+                                   f'{scale.describe()}')
+        return scaled, scale.factor
 
     def _backend(self, name: str, dt: float, arms):
         if name == 'sim':
@@ -245,6 +270,7 @@ class LearnerNode(Node):
         result.backend = running.backend_name
         result.updates_done = len(episode.records)
         result.rollouts_done = int(summary['rollouts_done'])
+        result.demo_time_scale = float(running.demo_time_scale)
         result.initial_reward = float(episode.initial_reward)
         result.final_reward = float(last.mean_reward if last else episode.initial_reward)
         result.mean_rewards = [float(r.mean_reward) for r in episode.records]

@@ -47,6 +47,10 @@ def _duration(value: Duration) -> Dict[str, int]:
     return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
 
 
+# Messages one callback takes beyond its own, so a stop request is never starved.
+DRAIN_LIMIT = 500
+
+
 def qos_to_dict(qos: QoSProfile) -> Dict[str, Any]:
     """A publisher's QoS as the mapping that ``offered_qos_profiles`` stores."""
     return {
@@ -218,9 +222,10 @@ class RecorderNode(Node):
                     topic, type_name, [qos_to_dict(i.qos_profile) for i in infos],
                     type_hash=None if type_hash == 'INVALID' else type_hash)
                 qos = adapted_qos([i.qos_profile for i in infos], self.queue_depth)
+                callback, attach = self._make_callback(writer, channel)
                 subscriptions.append(self.create_subscription(
-                    classes[topic], topic, self._make_callback(writer, channel), qos,
-                    raw=True))
+                    classes[topic], topic, callback, qos, raw=True))
+                attach(subscriptions[-1])
         except Exception:
             writer.close()
             raise
@@ -233,18 +238,36 @@ class RecorderNode(Node):
         return path
 
     def _make_callback(self, writer: McapRecordingWriter, channel: int):
-        def on_message(data: bytes, info: Dict[str, Any]) -> None:
+        """The subscription callback of one channel, and the function that gives it its subscription.
+
+        Each callback also takes every message already waiting on its subscription: one
+        executor cycle per message costs far more than the write, and a recorder that falls
+        behind on a loaded machine would lose samples to the history depth.
+        """
+        subscription = []
+
+        def write(data: bytes, info: Dict[str, Any]) -> None:
             # The middleware's reception time is free of executor latency; with sim time the
             # node clock is the time base a replay must follow.
             if self._use_clock:
                 log_time = self.get_clock().now().nanoseconds
             else:
                 log_time = info.get('received_timestamp') or time.time_ns()
+            writer.write(channel, data, log_time, info.get('source_timestamp') or log_time)
+
+        def on_message(data: bytes, info: Dict[str, Any]) -> None:
             try:
-                writer.write(channel, data, log_time, info.get('source_timestamp') or log_time)
+                write(data, info)
+                for _ in range(DRAIN_LIMIT):
+                    sub = subscription[0]
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, True)
+                    if taken is None:
+                        break
+                    write(*taken)
             except ValueError:
                 pass  # a message racing with stop after the file was closed
-        return on_message
+        return on_message, subscription.append
 
     def _flush(self) -> None:
         if self._writer is not None:

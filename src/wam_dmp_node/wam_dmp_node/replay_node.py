@@ -6,7 +6,9 @@ publishes against absolute deadlines.  Mode ``trajectory`` turns each arm's reco
 ``/<arm>/wam/joint_states`` into one trajectory_msgs/JointTrajectory on
 ``/<arm>/wam/joint_trajectory`` (subsampled every ``trajectory_dt``, with velocities), preceded
 by a ``start_move_duration`` move from the arm's measured pose when it is elsewhere, so that the
-arms reproduce the demonstration.  The node exits when done unless ``loop`` is set.
+arms reproduce the demonstration; a demonstration faster than the arm's velocity or acceleration
+limits is slowed down uniformly (``time_scaling``, one factor for all arms) and the factor logged.
+The node exits when done unless ``loop`` is set.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_dmp_node.core.kinematics import VELOCITY_LIMITS
+from wam_dmp_node.core.trajectory_validation import DEFAULT_LIMIT_MARGIN, slowest, time_scale_needed
 from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info, read_messages
 from wam_dmp_node.node_main import run_node
 from wam_dmp_node.recorder_node import message_class
@@ -102,6 +105,13 @@ class ReplayNode(Node):
         self.start_move_duration = float(p('start_move_duration', 3.0, ParameterDescriptor(
             description='time to move from the measured pose to the demonstration start (s)'))
             .value)
+        self.time_scaling = bool(p('time_scaling', True, ParameterDescriptor(
+            description='trajectory mode: slow a demonstration faster than the arm down uniformly '
+                        '(false: refuse it)')).value)
+        self.limit_margin = float(p('limit_margin', DEFAULT_LIMIT_MARGIN, ParameterDescriptor(
+            description='time-scaled motions use at most this fraction of the velocity and '
+                        'acceleration limits')).value)
+        self.time_scale = 1.0
 
         if not self.file:
             raise ValueError("parameter 'file' is required")
@@ -115,6 +125,8 @@ class ReplayNode(Node):
             raise ValueError(f'delay must be >= 0, got {self.delay}')
         if not self.trajectory_dt > 0.0:
             raise ValueError(f'trajectory_dt must be positive, got {self.trajectory_dt}')
+        if not 0.0 < self.limit_margin <= 1.0:
+            raise ValueError(f'limit_margin must be in (0, 1], got {self.limit_margin}')
         self.remap = parse_remap(list(remap))
         self.info = read_info(self.file)
         self.topics = list(topics) or list(self.info.channels)
@@ -139,6 +151,9 @@ class ReplayNode(Node):
         try:
             target()
         except Exception as err:  # noqa: BLE001 -- report and exit instead of hanging
+            if self._stop.is_set() or not self.context.ok():  # shut down mid-replay: no failure
+                self.get_logger().info(f'replay stopped before the end ({err!r})')
+                return
             self.get_logger().error(f'replay failed: {err!r}')
             self.exit_code = 1
         finally:
@@ -166,6 +181,17 @@ class ReplayNode(Node):
                 return True
             time.sleep(min(remaining, 0.05))
         return False
+
+    def _wait_clock(self, seconds: float) -> bool:
+        """Wait ``seconds`` on the node's clock (sim time under use_sim_time), bounded in wall time."""
+        clock = self.get_clock()
+        end = clock.now().nanoseconds + int(seconds * 1e9)
+        wall_bound = time.monotonic() + 10.0 * seconds + 5.0
+        while clock.now().nanoseconds < end:
+            if self._stop.is_set() or time.monotonic() > wall_bound:
+                return False
+            time.sleep(0.01)
+        return True
 
     def stop(self) -> None:
         self._stop.set()
@@ -239,6 +265,22 @@ class ReplayNode(Node):
                 JointTrajectory, self._out(f'/{arm}/wam/joint_trajectory'), 10)
             self._measured[arm] = None
             self.create_subscription(JointState, topic, self._state_callback(arm, names), 10)
+        self._scale_to_limits()
+
+    def _scale_to_limits(self) -> None:
+        """Demonstrations are time-scaled, rollouts are not: one factor for every arm, so they stay in step."""
+        scale = slowest([time_scale_needed(t, q, qd, self.limit_margin, names)
+                         for t, q, qd, names in self._demos.values()])
+        if scale.factor <= 1.0:
+            return
+        if not self.time_scaling:
+            raise ValueError(f'the demonstration is faster than the arm: {scale.describe()}; '
+                             'set time_scaling true to slow it down')
+        self.time_scale = scale.factor
+        for arm, (t, q, qd, names) in self._demos.items():
+            self._demos[arm] = (t * scale.factor, q, qd / scale.factor, names)
+        self.get_logger().info(f'demonstration time-scaled by {scale.factor:.3f} to stay within the '
+                               f'limits: {scale.describe()}')
 
     def _state_callback(self, arm: str, names: List[str]):
         def on_state(msg: JointState) -> None:
@@ -285,7 +327,7 @@ class ReplayNode(Node):
                 pub.publish(msg)
             self.get_logger().info(f'sent the demonstration to {", ".join(self._command_publishers)} '
                                    f'({longest:.2f} s)')
-            if not self._sleep_until(time.monotonic() + longest + 0.5) or not self.loop:
+            if not self._wait_clock(longest + 0.5) or not self.loop:
                 return
             for arm in self._measured:
                 self._measured[arm] = None

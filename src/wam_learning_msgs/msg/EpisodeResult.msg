@@ -10,6 +10,7 @@ string reduction               # none | coordination | symmetry
 string backend                 # kinematic | sim | robot
 uint32 updates_done
 uint32 rollouts_done
+float64 demo_time_scale        # uniform slow-down applied to the demonstration before the fit (1 = none)
 float64 initial_reward         # reward of the demonstration (policy mean before learning)
 float64 final_reward           # reward of the policy mean after the last update
 float64[] mean_rewards         # reward of the mean after each update (the learning curve)

@@ -1,17 +1,18 @@
-"""The ``virtual_teacher`` node: a scripted kinesthetic demonstration on the sim cell (SPEC 1, 13).
+"""The ``virtual_teacher`` node: a scripted kinesthetic demonstration on the sim cell, on sim time.
 
 Sequence (each wait bounded, failure = error log and exit code 1):
- 1. wait for both arms' joint_states;
+ 1. wait for both arms' joint_states and the bridge's /clock (the node always runs on sim time);
  2. move both arms to the path start (left by IK, right by the exact joint mirror) with a slow
     joint_trajectory from the measured pose, and wait until they are there;
  3. put the arms in free drive itself (``hold_joint_pos`` false);
- 4. guide both flanges along the scripted path (core.teacher.MirrorPath: a two-hand motion
-    mirror-symmetric about the cell plane x = l1 / 2): the hands' current targets go out on
-    ``<ns>/teacher_target`` (geometry_msgs/PointStamped, world frame) at target_rate, and the
-    bridge pulls each flange toward its target with a hand's spring-damper (its
-    teacher_stiffness, teacher_damping), as a person's hands would;
- 5. after the path: stop pushing, ``hold_joint_pos`` true when hold_at_end (default), log the
-    path error and exit 0.
+ 4. send each hand's whole path at once on ``<ns>/teacher_path`` (nav_msgs/Path, world frame):
+    the scripted motion (core.teacher.MirrorPath, mirror-symmetric about the cell plane
+    x = l1 / 2) sampled at path_rate, stamped in sim time from ``lead_time`` after now, plus
+    ``settle_time`` at its end point. The bridge's physics pulls each flange toward the path at
+    every tick's sim time with a hand's spring-damper, so the demonstration is a function of
+    sim time alone, however busy the machine;
+ 5. when sim time has passed the path: ``hold_joint_pos`` true when hold_at_end (default), log
+    the flange-to-path error and exit 0.
 """
 
 from __future__ import annotations
@@ -21,12 +22,15 @@ import threading
 import time
 
 import numpy as np
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -35,7 +39,7 @@ from wam_dmp_node.node_main import run_node
 
 from .core.controller import interpolate, min_jerk_move
 from .core.teacher import MirrorPath, start_configurations
-from .sim_bridge_node import STATE_QOS, _duration
+from .sim_bridge_node import PATH_QOS, STATE_QOS, _duration
 
 ARMS = ("left", "right")
 
@@ -45,6 +49,8 @@ class VirtualTeacherNode(Node):
 
     def __init__(self) -> None:
         super().__init__("virtual_teacher")
+        # The hand path is stamped in the bridge's simulated time.
+        self.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
         p = self._param
         namespaces = list(p("namespaces", [f"/{a}/wam" for a in ARMS], "driver namespaces of the left and right arm"))
         cell = kin.Cell(
@@ -57,39 +63,38 @@ class VirtualTeacherNode(Node):
             left_start=np.array(p("left_start", [0.2, 0.5, 0.05], "left hand path start, world frame (m)"), float),
             left_end=np.array(p("left_end", [0.36, 0.6, 0.3], "left hand path end, world frame (m)"), float),
             arc_height=float(p("arc_height", 0.12, "height of the vertical arc over the straight line (m)")),
-            duration=float(p("duration", 6.0, "time to guide the hands along the path (s)")),
+            duration=float(p("duration", 6.0, "time to guide the hands along the path (s, sim time)")),
             cell=cell,
         )
         self.seed = np.array(p(
             "ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0], "left arm IK seed and rest pose for the path start (rad)"
         ), float)
-        target_rate = float(p("target_rate", 200.0, "rate of the hand targets sent while guiding (Hz)"))
+        self.path_rate = float(p("path_rate", 100.0, "samples per second of the sent hand path (Hz)"))
+        self.lead = float(p("lead_time", 0.5, "the path starts this long after it is sent (s, sim time)"))
         self.prepare_speed = float(p(
             "prepare_speed_fraction", 0.3, "peak joint speed of the move to the path start, fraction of the limits"
         ))
         self.settle = float(p("settle_time", 0.5, "keep pulling toward the path end this long after it (s)"))
         self.hold_at_end = bool(p("hold_at_end", True, "hold the measured pose (hold_joint_pos true) at the end"))
-        self.timeout = float(p("timeout", 60.0, "longest wait for both arms' joint_states (s)"))
+        self.timeout = float(p("timeout", 60.0, "longest wait for joint_states and /clock, and for each step (s)"))
+        if not (self.path_rate > 0 and self.lead > 0 and self.settle >= 0 and self.timeout > 0):
+            raise ValueError("path_rate, lead_time and timeout must be positive, settle_time >= 0")
         self.bases = [cell.base(a) for a in ARMS]
         self._lock = threading.Lock()
         self._q: list[np.ndarray | None] = [None, None]
-        self._guide_t0: float | None = None
-        self._errors: list[float] = []
         cbg = ReentrantCallbackGroup()
-        self.pub_target, self.pub_traj, self.hold_clients = [], [], []
+        self.pub_path, self.pub_traj, self.hold_clients = [], [], []
         for b, ns in enumerate(namespaces):
             ns = "/" + ns.strip("/")
             self.create_subscription(
                 JointState, f"{ns}/joint_states", lambda m, b=b: self._on_state(b, m),
-                # Depth 1: only the newest state matters (for the path error and the start move).
+                # Depth 1: the newest state (start move, path error) is enough; the recorder keeps all.
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST),
                 callback_group=cbg,
             )
-            # The bridge pulls each flange toward these targets with the hand's spring-damper.
-            self.pub_target.append(self.create_publisher(PointStamped, f"{ns}/teacher_target", STATE_QOS))
+            self.pub_path.append(self.create_publisher(Path, f"{ns}/teacher_path", PATH_QOS))
             self.pub_traj.append(self.create_publisher(JointTrajectory, f"{ns}/joint_trajectory", STATE_QOS))
             self.hold_clients.append(self.create_client(SetBool, f"{ns}/hold_joint_pos", callback_group=cbg))
-        self.create_timer(1.0 / target_rate, self._send_targets, callback_group=cbg)
         self.exit_code: int | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._script, name="teacher_script", daemon=True)
@@ -98,7 +103,10 @@ class VirtualTeacherNode(Node):
     def _param(self, name: str, default, description: str):
         return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
-    # --- joint states -> spring forces ---------------------------------------------------
+    def _sim_now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # --- joint states ----------------------------------------------------------------------
 
     def _on_state(self, b: int, msg: JointState) -> None:
         try:
@@ -109,24 +117,21 @@ class VirtualTeacherNode(Node):
         with self._lock:
             self._q[b] = q
 
-    def _send_targets(self) -> None:
-        """While guiding: where both hands are along the path now, and how far the flanges are from it."""
-        with self._lock:
-            t0, q = self._guide_t0, list(self._q)
-        if t0 is None:
-            return
-        t = time.monotonic() - t0
-        xt, _ = self.path.targets(t)
-        stamp = self.get_clock().now().to_msg()
-        for b, publisher in enumerate(self.pub_target):
-            pt = PointStamped()
-            pt.header.stamp, pt.header.frame_id = stamp, "world"
-            pt.point.x, pt.point.y, pt.point.z = (float(c) for c in xt[b])
-            publisher.publish(pt)
-            if t <= self.path.duration and q[b] is not None:
-                error = float(np.linalg.norm(kin.flange_positions(q[b], self.bases[b]) - xt[b]))
-                with self._lock:
-                    self._errors.append(error)
+    def path_message(self, b: int, t0: float) -> Path:
+        """Arm b's hand path from sim time t0: the scripted motion, then settle_time at its end."""
+        n = int(np.ceil((self.path.duration + self.settle) * self.path_rate)) + 1
+        t = np.arange(n) / self.path_rate
+        targets = self.path.targets(t)[0][:, b]
+        msg = Path()
+        msg.header.stamp, msg.header.frame_id = Time(nanoseconds=round(t0 * 1e9)).to_msg(), "world"
+        for ti, x in zip(t, targets):
+            pose = PoseStamped()
+            pose.header.frame_id = "world"
+            pose.header.stamp = Time(nanoseconds=round((t0 + ti) * 1e9)).to_msg()
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(c) for c in x)
+            pose.pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        return msg
 
     # --- the script ----------------------------------------------------------------------
 
@@ -170,33 +175,45 @@ class VirtualTeacherNode(Node):
             with self._lock:
                 return all(np.max(np.abs(self._q[b] - q_goal[b])) < 5e-3 for b in range(2))
 
-        if not self._wait(arrived, longest + 10.0):
+        if not self._wait(arrived, longest * 10.0 + self.timeout):
             raise RuntimeError("the arms did not reach the path start (trajectory rejected? see sim_bridge log)")
+
+    def _end_errors(self) -> np.ndarray:
+        """Distance (m) of each flange from its path's end point."""
+        with self._lock:
+            q = [q.copy() for q in self._q]
+        ends = self.path.targets(self.path.duration)[0]
+        return np.array([np.linalg.norm(kin.flange_positions(q[b], self.bases[b]) - ends[b]) for b in range(2)])
 
     def _script(self) -> None:
         try:
-            if not self._wait(lambda: all(q is not None for q in self._q), self.timeout):
-                raise RuntimeError("no joint_states from both arms")
+            if not self._wait(lambda: all(q is not None for q in self._q) and self._sim_now() > 0, self.timeout):
+                raise RuntimeError("no joint_states from both arms or no /clock")
             q_start = start_configurations(self.path, self.seed)
             self.get_logger().info("moving both arms to the path start")
             self._move_to(q_start)
             self._set_hold(False)
-            self.get_logger().info(f"free drive: guiding both hands for {self.path.duration:g} s")
-            with self._lock:
-                self._guide_t0 = time.monotonic()
-            self._wait(lambda: False, self.path.duration + self.settle)
-            with self._lock:
-                self._guide_t0 = None
-                errors = np.array(self._errors)
+            t0 = self._sim_now() + self.lead
+            end = t0 + self.path.duration + self.settle
+            for b, publisher in enumerate(self.pub_path):
+                publisher.publish(self.path_message(b, t0))
+            self.get_logger().info(
+                f"free drive: guiding both hands for {self.path.duration:g} s from sim time {t0:.3f} s"
+            )
+            # Sim time may run slower than the wall clock on a busy machine: bound the wait generously.
+            if not self._wait(lambda: self._sim_now() >= end, 10.0 * (end - t0 + self.lead) + self.timeout):
+                raise RuntimeError("sim time did not reach the end of the path")
             if self.hold_at_end:
                 self._set_hold(True)
-            if errors.size:
-                self.get_logger().info(
-                    f"demonstration done: flange-to-path error mean {errors.mean() * 1e3:.2f} mm, "
-                    f"max {errors.max() * 1e3:.2f} mm"
-                )
+            errors = self._end_errors()
+            self.get_logger().info(
+                f"demonstration done: flanges {errors[0] * 1e3:.2f} / {errors[1] * 1e3:.2f} mm from the path end"
+            )
             self.exit_code = 0
         except Exception as exc:
+            if self._stop.is_set():  # shut down mid-script: no failure of the demonstration
+                self.get_logger().info(f"virtual teacher stopped before the end ({exc})")
+                return
             self.get_logger().error(f"virtual teacher failed: {type(exc).__name__}: {exc}")
             self.exit_code = 1
 
@@ -208,7 +225,8 @@ class VirtualTeacherNode(Node):
 
 def main(args=None) -> int:
     """Jazzy main() idiom; ends by itself after the demonstration (0), on error (1), SIGINT/SIGTERM (0)."""
-    return run_node(VirtualTeacherNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=3),
+    # One executor thread: the script runs in its own thread and only waits on futures.
+    return run_node(VirtualTeacherNode, args, make_executor=SingleThreadedExecutor,
                     finished=lambda node: node.exit_code is not None)
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from .demonstration import Demonstration, resample
 from .kinematics import JOINT_NAMES
+from .trajectory_validation import DEFAULT_LIMIT_MARGIN, TimeScale, slowest, time_scale_needed
 
 DEFAULT_DT = 0.01
 
@@ -54,6 +55,24 @@ def demonstration_from_samples(t: np.ndarray, positions: np.ndarray, joint_names
     qd = (np.gradient(q, dt, axis=0, edge_order=2) if velocities is None
           else on_grid(np.asarray(velocities, dtype=float)[keep]))
     return Demonstration(grid, q, qd, np.gradient(qd, dt, axis=0, edge_order=2), tuple(joint_names))
+
+
+def time_scaled(demos: Mapping[str, Demonstration], dt: float = DEFAULT_DT,
+                margin: float = DEFAULT_LIMIT_MARGIN) -> tuple[dict[str, Demonstration], TimeScale]:
+    """The demonstrations slowed down by one uniform factor to stay within the arm's limits, on the dt grid.
+
+    Demonstrations are time-scaled, rollouts are not: t' = s t, velocities / s, accelerations / s^2
+    (s from :func:`time_scale_needed`, the largest over the arms so they stay in step).
+    """
+    scale = slowest([time_scale_needed(d.t, d.positions, d.velocities, margin, d.joint_names)
+                     for d in demos.values()])
+    if scale.factor <= 1.0:
+        return dict(demos), scale
+    s = scale.factor
+    slowed = {arm: resample(Demonstration(d.t * s, d.positions, d.velocities / s, d.accelerations / s**2,
+                                          d.joint_names), dt)
+              for arm, d in demos.items()}
+    return slowed, scale
 
 
 def _reorder(names: Sequence[str], positions: np.ndarray, expected: Sequence[str]) -> np.ndarray:

@@ -22,6 +22,8 @@ DH_D = np.array([0.0, 0.0, 0.55, 0.0, 0.3, 0.0, 0.06])
 JOINT_LOWER = np.array([-2.6, -2.0, -2.8, -0.9, -4.76, -1.6, -3.0])
 JOINT_UPPER = np.array([2.6, 2.0, 2.8, 3.1, 1.24, 1.6, 3.0])
 VELOCITY_LIMITS = np.array([0.75, 0.75, 2.0, 2.0, 2.5, 2.5, 2.5])
+# The WAM driver's working joint accelerations: each velocity limit reached in 0.75 s (rad/s^2).
+ACCELERATION_LIMITS = VELOCITY_LIMITS / 0.75
 # libbarrett's home rests on the J2 and J4 stops; its J4 = 3.13 is 0.03 rad past
 # the manual's 3.1, so within_limits(HOME) is False and IK clips it on entry.
 HOME = np.array([0.0, -2.0, 0.0, 3.13, 0.0, 0.0, 0.0])

@@ -150,6 +150,73 @@ def validate_trajectory(
     return ValidTrajectory(t, q, v, a)
 
 
+DEFAULT_LIMIT_MARGIN = 0.9  # time-scaled motions use at most this fraction of each limit
+
+
+@dataclass(frozen=True)
+class TimeScale:
+    """The uniform time-scale factor a motion needs, and what sets it."""
+
+    factor: float  # >= 1: multiply every time by this (velocities / factor, accelerations / factor^2)
+    joint: str  # the joint whose peak sets the factor
+    kind: str  # "velocity" or "acceleration"
+    peak: float  # that joint's peak |velocity| (rad/s) or |acceleration| (rad/s^2), unscaled
+    limit: float  # its limit
+
+    def describe(self) -> str:
+        unit = "rad/s" if self.kind == "velocity" else "rad/s^2"
+        return (f"{self.joint} reaches {self.peak:.4g} {unit} ({self.kind} limit {self.limit:.4g} {unit}, "
+                f"margin {self.margin_used:.2f})")
+
+    @property
+    def margin_used(self) -> float:
+        return self.peak / self.limit
+
+
+def time_scale_needed(
+    times: np.ndarray,
+    positions: np.ndarray,
+    velocities: np.ndarray | None = None,
+    margin: float = DEFAULT_LIMIT_MARGIN,
+    joint_names: Sequence[str] = kin.JOINT_NAMES,
+    velocity_limits: np.ndarray = kin.VELOCITY_LIMITS,
+    acceleration_limits: np.ndarray = kin.ACCELERATION_LIMITS,
+) -> TimeScale:
+    """Smallest factor s >= 1 such that the motion played s times slower stays within ``margin`` of the limits.
+
+    Uniform time scaling t' = s t divides velocities by s and accelerations by s^2, so
+
+    .. math:: s = \\max\\Big(1, \\max_j \\frac{|\\dot q_j|}{m \\, \\dot q_{j,max}},
+              \\max_j \\sqrt{\\frac{|\\ddot q_j|}{m \\, \\ddot q_{j,max}}}\\Big)
+
+    Velocities are the larger of the given ones and those implied by consecutive positions;
+    accelerations are the differences of those velocities over the point spacing.
+    """
+    t = np.asarray(times, float)
+    q = np.asarray(positions, float)
+    if t.ndim != 1 or q.shape[0] != t.size or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError("need two or more points with strictly increasing times")
+    if not 0 < margin <= 1:
+        raise ValueError(f"margin must be in (0, 1], got {margin}")
+    v = np.gradient(q, t, axis=0)
+    if velocities is not None:
+        v = np.where(np.abs(velocities) > np.abs(v), velocities, v)
+    a = np.gradient(v, t, axis=0)
+    v_ratio = np.max(np.abs(v), axis=0) / (margin * np.asarray(velocity_limits, float))
+    a_ratio = np.sqrt(np.max(np.abs(a), axis=0) / (margin * np.asarray(acceleration_limits, float)))
+    jv, ja = int(np.argmax(v_ratio)), int(np.argmax(a_ratio))
+    if v_ratio[jv] >= a_ratio[ja]:
+        return TimeScale(max(1.0, float(v_ratio[jv])), joint_names[jv], "velocity",
+                         float(np.max(np.abs(v[:, jv]))), float(velocity_limits[jv]))
+    return TimeScale(max(1.0, float(a_ratio[ja])), joint_names[ja], "acceleration",
+                     float(np.max(np.abs(a[:, ja]))), float(acceleration_limits[ja]))
+
+
+def slowest(scales: Sequence[TimeScale]) -> TimeScale:
+    """The scale of several arms' motions played together: one factor, so they stay in step."""
+    return max(scales, key=lambda s: s.factor)
+
+
 def rejection_reason(*args, **kwargs) -> str:
     """The reason :func:`validate_trajectory` would reject the command, or "" when it is valid."""
     try:

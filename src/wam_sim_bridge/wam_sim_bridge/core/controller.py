@@ -194,7 +194,12 @@ class ArmController:
 
     def track(self, traj: ValidTrajectory, q_now: np.ndarray) -> None:
         """Start tracking a validated command from the measured pose."""
-        ref = build_reference(traj, q_now, self.dt, self._dynamics, None if self.gravity_comp else self._gravity)
+        self.track_reference(
+            build_reference(traj, q_now, self.dt, self._dynamics, None if self.gravity_comp else self._gravity)
+        )
+
+    def track_reference(self, ref: Reference) -> None:
+        """Start tracking a reference already sampled on this controller's grid."""
         with self._lock:
             self._ref, self._tick = ref, 0
             self._sq_err, self._n_err = 0.0, 0

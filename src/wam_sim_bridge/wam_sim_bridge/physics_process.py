@@ -1,0 +1,349 @@
+"""The live cell's physics loop in a process of its own: a steady 500 Hz on sim time.
+
+The loop owns the live PyBullet world, one controller per arm and the publishers of
+everything that runs at the control rate (joint_states, pose, move_is_done, /clock). It
+shares no interpreter with the node that serves services and subscriptions, so neither
+a callback, a garbage collection of the node's heap, nor the middleware's executor
+thread can hold it up; the node talks to it over a pipe (commands) and reads the
+latest joint state from shared memory.
+
+Time: tick k simulates [k dt, (k+1) dt]; its messages are stamped k dt (sim time) and
+/clock reads (k+1) dt after it. Ticks are paced on wall deadlines t0 + k dt; a tick
+that is late runs at once (no sleep) until the loop is on schedule again, and a stall
+longer than ``max_lag`` re-anchors the schedule instead of bursting. Simulated time
+never skips a tick: when the machine stalls, sim time stalls with it.
+
+The teaching hand (virtual teacher) is evaluated here, per tick, as a function of sim
+time: a path of flange targets with sim-time stamps, sampled on the control grid when
+it arrives, and a spring-damper toward it. So a demonstration does not depend on how
+fast the machine delivers messages.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import signal
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from rclpy.time import Time as RosTime
+
+from .core.controller import ArmController, Reference
+from .core.world import CellWorld
+
+# Layout of the shared state block: a sequence counter, then per arm q, qd, tau (7 each).
+_SEQ = 0
+_TICK = 1
+_HEADER = 2
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Everything the physics process needs, picklable for a spawned process."""
+
+    world_kwargs: dict
+    initial_positions: np.ndarray  # (n_arms, 7)
+    topics: dict  # kind -> list of per-arm resolved topic names (joint_states, pose, move_is_done)
+    clock_topic: str | None  # resolved /clock, or None for no clock
+    clock_every: int  # publish /clock every this many ticks
+    status_every: int  # publish move_is_done every this many ticks
+    sim_stamps: bool  # stamp with sim time (else with the tick's scheduled wall time)
+    hand_stiffness: float
+    hand_damping: float
+    max_force: float
+    force_ticks: int  # a teacher wrench is applied for this many ticks
+    max_lag: float  # s behind schedule before the schedule is re-anchored
+    realtime_priority: int  # SCHED_FIFO priority of the loop thread; 0 = normal scheduling
+    joint_names: tuple
+
+
+class HandPath:
+    """A teaching hand's targets on the control grid: position and velocity per tick.
+
+    .. math:: f = K (x_d(t) - x) + D (\\dot x_d(t) - \\dot x), \\; |f| \\le f_{max}
+
+    Before the first stamp the hand holds the path's first point; after the last it lets go.
+    """
+
+    def __init__(self, times: np.ndarray, points: np.ndarray, dt: float) -> None:
+        from scipy.interpolate import CubicSpline
+
+        first = int(math.ceil(times[0] / dt - 1e-9))
+        last = int(math.floor(times[-1] / dt + 1e-9))
+        ticks = np.arange(first, last + 1) * dt
+        if len(times) >= 2:
+            spline = CubicSpline(times, points, axis=0, bc_type="clamped")
+            self.positions, self.velocities = spline(ticks), spline(ticks, 1)
+        else:
+            self.positions, self.velocities = points[:1].copy(), np.zeros((1, 3))
+        self.first, self.last = first, last
+
+    def target(self, tick: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(position, velocity) at ``tick``, or None once the path has ended."""
+        if tick > self.last:
+            return None
+        i = max(0, tick - self.first)
+        return self.positions[i], self.velocities[i]
+
+
+def spawn(config: LoopConfig, ready_timeout: float = 60.0) -> "PhysicsLoop":
+    """Start the physics process and wait (bounded) until its loop runs."""
+    return PhysicsLoop(config, ready_timeout)
+
+
+class PhysicsLoop:
+    """Parent-side handle of the physics process: commands in, the latest state out."""
+
+    def __init__(self, config: LoopConfig, ready_timeout: float) -> None:
+        self.n_arms = len(config.initial_positions)
+        ctx = mp.get_context("spawn")
+        self._shared = ctx.RawArray("d", _HEADER + self.n_arms * 21)
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_main, args=(child, config, self._shared), name="sim_bridge_physics",
+                                 daemon=True)
+        self._proc.start()
+        child.close()
+        if not self._conn.poll(ready_timeout):
+            self.close()
+            raise RuntimeError(f"the physics process did not start within {ready_timeout} s")
+        status, detail = self._conn.recv()
+        if status != "ready":
+            self.close()
+            raise RuntimeError(f"the physics process failed to start: {detail}")
+        self.scheduling = detail
+
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.is_alive()
+
+    def send(self, *command) -> None:
+        """Queue a command for the loop (applied at the start of its next tick)."""
+        self._conn.send(command)
+
+    def state(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """(tick, q, qd, tau) of the latest tick, each array (n_arms, 7): a consistent snapshot."""
+        shared = self._shared
+        while True:
+            before = shared[_SEQ]
+            block = np.frombuffer(shared, dtype=float).copy()
+            if before == shared[_SEQ] and int(before) % 2 == 0:
+                break
+        arms = block[_HEADER:].reshape(self.n_arms, 3, 7)
+        return int(block[_TICK]), arms[:, 0].copy(), arms[:, 1].copy(), arms[:, 2].copy()
+
+    def close(self, timeout: float = 5.0) -> None:
+        """Stop the loop (bounded wait, then kill)."""
+        if self._proc is None:
+            return
+        try:
+            self._conn.send(("stop",))
+        except (OSError, BrokenPipeError):
+            pass
+        self._proc.join(timeout)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join(timeout)
+        self._conn.close()
+        self._proc = None
+
+
+# --- the child process -------------------------------------------------------------------
+
+
+def _set_realtime(priority: int) -> str:
+    if priority <= 0:
+        return "normal scheduling"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return f"SCHED_FIFO priority {priority}"
+    except (PermissionError, OSError) as exc:
+        return f"normal scheduling (SCHED_FIFO {priority} refused: {exc})"
+
+
+def _main(conn, config: LoopConfig, shared) -> None:
+    """Entry of the physics process. Signals are the node's business: it stops us by pipe."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        loop = _Loop(config, shared)
+    except Exception as exc:
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    try:
+        loop.run(conn)
+    finally:
+        loop.close()
+
+
+class _Loop:
+    def __init__(self, config: LoopConfig, shared) -> None:
+        import gc
+
+        import rclpy
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        self.config = config
+        self.shared = shared
+        self.world = CellWorld(initial_positions=config.initial_positions, **config.world_kwargs)
+        self.dt = self.world.control_period
+        self.model = CellWorld(arms=("left",), floor=False, time_step=self.world.time_step,
+                               substeps=self.world.substeps)
+        q0 = np.asarray(config.initial_positions, float)
+        self.ctrl = [ArmController(self.dt, self._dynamics, self._gravity, q0[b]) for b in range(len(q0))]
+        self.hand: list[HandPath | None] = [None] * len(q0)
+        self.wrench: list[tuple[np.ndarray, int]] = [(np.zeros(3), -1)] * len(q0)
+        self.tick = 0
+        self.context = rclpy.context.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node("sim_bridge_physics", context=self.context, use_global_arguments=False,
+                                      start_parameter_services=False, enable_rosout=True)
+        # A reliable writer can only repair what its history still holds: 0.2 s of ticks lets
+        # a reader that was descheduled for a while (a recorder on a loaded machine) catch up.
+        state_qos = QoSProfile(depth=int(round(0.2 / self.dt)), reliability=ReliabilityPolicy.RELIABLE,
+                               history=HistoryPolicy.KEEP_LAST)
+        latest_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
+        self._make_messages(state_qos, latest_qos)
+        self.scheduling = _set_realtime(config.realtime_priority)
+        # The start-up heap (pybullet, scipy, rclpy) never becomes garbage: keep it out of
+        # every collection, so a full collection cannot stall a tick.
+        gc.freeze()
+
+    def _make_messages(self, state_qos, latest_qos) -> None:
+        from geometry_msgs.msg import PoseStamped
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Bool
+
+        node, topics = self.node, self.config.topics
+        self.pub_js = [node.create_publisher(JointState, t, state_qos) for t in topics["joint_states"]]
+        self.pub_pose = [node.create_publisher(PoseStamped, t, state_qos) for t in topics["pose"]]
+        self.pub_done = [node.create_publisher(Bool, t, state_qos) for t in topics["move_is_done"]]
+        self.pub_clock = (node.create_publisher(Clock, self.config.clock_topic, latest_qos)
+                          if self.config.clock_topic else None)
+        # One message per arm and topic, refilled every tick: publish() has copied it into the
+        # middleware when it returns, and no per-tick objects means fewer collections.
+        self.js_msgs = [JointState(name=list(self.config.joint_names)) for _ in self.pub_js]
+        self.pose_msgs = [PoseStamped() for _ in self.pub_pose]
+        for ps in self.pose_msgs:
+            ps.header.frame_id = "world"
+        self.done_msg = Bool()
+        self.clock_msg = Clock()
+
+    def _dynamics(self, q, qd, qdd):
+        return self.model.inverse_dynamics(0, q, qd, qdd)
+
+    def _gravity(self, q):
+        return self.model.gravity(0, q)
+
+    # --- commands ----------------------------------------------------------------------
+
+    def _handle(self, command: tuple) -> bool:
+        """Apply one command from the node; False means stop."""
+        kind = command[0]
+        if kind == "stop":
+            return False
+        b = command[1]
+        q_now = self._q[b]
+        if kind == "track":
+            self.ctrl[b].track_reference(Reference(*command[2:]))
+        elif kind == "hold":
+            self.ctrl[b].hold(q_now)
+        elif kind == "free":
+            self.ctrl[b].free()
+        elif kind == "gravity_comp":
+            self.ctrl[b].set_gravity_comp(command[2], q_now)
+        elif kind == "wrench":
+            self.wrench[b] = (np.asarray(command[2], float), self.tick + self.config.force_ticks)
+        elif kind == "hand_path":
+            times, points = command[2], command[3]
+            self.hand[b] = HandPath(times, points, self.dt) if len(times) else None
+        return True
+
+    def _hand_force(self, b: int, target: np.ndarray, target_velocity: np.ndarray) -> np.ndarray:
+        x, v = self.world.flange_motion(b)
+        f = self.config.hand_stiffness * (target - x) + self.config.hand_damping * (target_velocity - v)
+        norm = float(np.linalg.norm(f))
+        return f * (self.config.max_force / norm) if norm > self.config.max_force else f
+
+    # --- the loop ----------------------------------------------------------------------
+
+    def run(self, conn) -> None:
+        conn.send(("ready", self.scheduling))
+        self.node.get_logger().info(f"physics loop: {1.0 / self.dt:g} Hz, {self.scheduling}")
+        cfg, w, dt = self.config, self.world, self.dt
+        n_arms = len(self.ctrl)
+        view = np.frombuffer(self.shared, dtype=float)
+        arms_view = view[_HEADER:].reshape(n_arms, 3, 7)
+        self._q, _ = w.states()
+        anchor_wall, anchor_tick = time.monotonic(), 0
+        wall_epoch = time.time() - anchor_wall
+        while True:
+            while conn.poll():
+                try:
+                    command = conn.recv()
+                except EOFError:
+                    return
+                if not self._handle(command):
+                    return
+            q, qd = w.states()
+            self._q = q
+            tau = np.array([c.torque(q[b], qd[b]) for b, c in enumerate(self.ctrl)])
+            w.apply_torques(tau)
+            k = self.tick
+            for b in range(n_arms):
+                force, until = self.wrench[b]
+                if k < until:
+                    w.apply_flange_force(b, force)
+                path = self.hand[b]
+                if path is not None:
+                    target = path.target(k)
+                    if target is None:
+                        self.hand[b] = None
+                    else:
+                        w.apply_flange_force(b, self._hand_force(b, *target))
+            view[_SEQ] += 1
+            arms_view[:, 0], arms_view[:, 1], arms_view[:, 2] = q, qd, tau
+            view[_TICK] = k
+            view[_SEQ] += 1
+            poses = [w.flange_pose(b) for b in range(n_arms)]
+            w.step()
+            scheduled = anchor_wall + (k - anchor_tick) * dt
+            stamp_s = k * dt if cfg.sim_stamps else wall_epoch + scheduled
+            self._publish(q, qd, tau, poses, stamp_s, k % cfg.status_every == 0)
+            self.tick = k + 1
+            if self.pub_clock is not None and self.tick % cfg.clock_every == 0:
+                self.clock_msg.clock = RosTime(nanoseconds=round(self.tick * dt * 1e9)).to_msg()
+                self.pub_clock.publish(self.clock_msg)
+            deadline = anchor_wall + (self.tick - anchor_tick) * dt
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -cfg.max_lag:
+                anchor_wall, anchor_tick = time.monotonic(), self.tick
+
+    def _publish(self, q, qd, tau, poses, stamp_s: float, status: bool) -> None:
+        stamp = RosTime(nanoseconds=round(stamp_s * 1e9)).to_msg()
+        for b, (js, ps) in enumerate(zip(self.js_msgs, self.pose_msgs)):
+            js.header.stamp = stamp
+            js.position, js.velocity, js.effort = q[b].tolist(), qd[b].tolist(), tau[b].tolist()
+            self.pub_js[b].publish(js)
+            ps.header.stamp = js.header.stamp
+            pos, quat = poses[b]
+            p, o = ps.pose.position, ps.pose.orientation
+            (p.x, p.y, p.z), (o.x, o.y, o.z, o.w) = pos.tolist(), quat.tolist()
+            self.pub_pose[b].publish(ps)
+            if status:
+                self.done_msg.data = self.ctrl[b].move_is_done
+                self.pub_done[b].publish(self.done_msg)
+
+    def close(self) -> None:
+        import rclpy
+
+        try:
+            self.node.destroy_node()
+            rclpy.try_shutdown(context=self.context)
+        finally:
+            self.model.close()
+            self.world.close()
