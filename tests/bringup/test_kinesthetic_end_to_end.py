@@ -1,8 +1,7 @@
 """End to end in the sim (issue: recorder and replay): free drive with the virtual teacher while the
 recorder writes MCAP, the file fitted by /dmp/fit_demonstration, then replayed onto the sim arms."""
 import numpy as np
-import pytest
-from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -13,9 +12,8 @@ from wam_learning_msgs.srv import FitDemonstration, StartRecording
 ARMS = ('left', 'right')
 
 
-# The teacher guides a real-time free-drive cell: a loop stall on a busy two-core machine can spoil
-# one demonstration (see tests/sim/test_teacher.py). Up to two fresh attempts.
-@pytest.mark.flaky(reruns=2)
+# Every node on the bridge's sim time, as in the sim profile: the demonstration does not depend on
+# how busy the machine is (tests/sim/test_teacher.py).
 def test_teach_record_fit_replay(ros_node, processes, tmp_path):
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
     latest = {}
@@ -24,7 +22,7 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
                                      lambda m, arm=arm: latest.__setitem__(arm, np.array(m.position)), 10)
     processes.start('wam_sim_bridge', 'sim_bridge')
     processes.start('wam_dmp_node', 'dmp')
-    processes.start('wam_dmp_node', 'recorder', ros_args=('-p', f'output_dir:={tmp_path}'))
+    processes.start('wam_dmp_node', 'recorder', ros_args=('-p', f'output_dir:={tmp_path}', '-p', 'use_sim_time:=true'))
     clients = {'start': ros_node.create_client(StartRecording, '/recorder/start'),
                'stop': ros_node.create_client(Trigger, '/recorder/stop'),
                'fit': ros_node.create_client(FitDemonstration, '/dmp/fit_demonstration')}
@@ -37,7 +35,7 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
 
     demo = tmp_path / 'teach.mcap'
     guiding = []
-    ros_node.create_subscription(PointStamped, '/left/wam/teacher_target', guiding.append, 10)
+    ros_node.create_subscription(Path, '/left/wam/teacher_path', guiding.append, 10)
     teacher = processes.start('wam_sim_bridge', 'virtual_teacher', ros_args=('-p', 'duration:=4.0'))
     # The demonstration is the guided motion: record from the teacher's first push on.
     assert wait_until(lambda: bool(guiding), 120.0, spin), processes.log(teacher)
@@ -53,7 +51,7 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
     for arm in ARMS:
         fit = call('fit', FitDemonstration.Request(mcap_file=str(demo), topic=f'/{arm}/wam/joint_states', dt=0.02))
         assert fit.success, fit.message
-        assert fit.rms_error < 0.04, fit.message  # 10 basis functions smooth the hand's mm wobbles
+        assert fit.rms_error < 0.01, fit.message
         assert list(fit.parameters.joint_names) == [f'wam_j{i}' for i in range(1, 8)]
 
     # Move the arms away, then replay the file onto them: they must end where the demonstration ended.
@@ -66,7 +64,8 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
         future = client.call_async(Trigger.Request())
         assert wait_until(future.done, 10.0, spin) and future.result().success
     assert wait_until(lambda: all(np.max(np.abs(latest[a] - final[a])) > 0.3 for a in ARMS), 30.0, spin)
-    replay = processes.start('wam_dmp_node', 'replay', ros_args=('-p', f'file:={demo}', '-p', 'mode:=trajectory'))
+    replay = processes.start('wam_dmp_node', 'replay', ros_args=('-p', f'file:={demo}', '-p', 'mode:=trajectory',
+                                                                 '-p', 'use_sim_time:=true'))
     assert wait_until(lambda: replay.poll() is not None, 120.0, spin), processes.log(replay)
     assert replay.returncode == 0, processes.log(replay)
     assert wait_until(lambda: all(np.max(np.abs(latest[a] - final[a])) < 0.02 for a in ARMS), 60.0, spin), \

@@ -1,69 +1,124 @@
-"""The virtual teacher guides both free-driven flanges along its scripted path (SPEC 1, 13)."""
+"""The virtual teacher's demonstration is a function of sim time: the same on a quiet and on a loaded machine.
 
+Two demonstrations are recorded by the real recorder (on sim time) from the real bridge and teacher:
+one on the machine as it is, one while two CPU hogs run. Their flange paths, tick by tick from the
+path's start, agree within 1 mm; both follow the scripted path; both refit with a small error.
+"""
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from geometry_msgs.msg import PointStamped  # noqa: E402
-from rclpy.qos import QoSProfile  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from rclpy.time import Time  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
 
-from ros_harness import ProcessGroup, wait_until  # noqa: E402
+from ros_harness import wait_until  # noqa: E402
 from wam_dmp_node.core import kinematics as kin  # noqa: E402
+from wam_dmp_node.core.demo_sources import demonstration_from_samples  # noqa: E402
+from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters  # noqa: E402
+from wam_dmp_node.core.mcap_io import read_messages  # noqa: E402
+from wam_learning_msgs.srv import StartRecording  # noqa: E402
 from wam_sim_bridge.core.teacher import MirrorPath  # noqa: E402
 
+ARMS = ("left", "right")
+DURATION, SETTLE, DT = 3.0, 0.5, 0.002
+TEACHER_ARGS = ("-p", f"duration:={DURATION}", "-p", f"settle_time:={SETTLE}", "-p", "prepare_speed_fraction:=0.6")
 
-def _t(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
 
-
-# The free-drive cell runs in real time: a stall of the 500 Hz loop on a busy two-core machine
-# shows as a transient path error. Up to two fresh attempts; a real regression fails them all.
-@pytest.mark.flaky(reruns=2)
-def test_teacher_path_followed_within_2_cm(tmp_path):
-    group = ProcessGroup(tmp_path)
-    context = rclpy.context.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("teacher_test", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    states = {"left": [], "right": []}
-    targets = {"left": [], "right": []}
-    for arm in states:
-        node.create_subscription(JointState, f"/{arm}/wam/joint_states",
-                                 lambda m, a=arm: states[a].append((_t(m.header.stamp), np.array(m.position))),
-                                 QoSProfile(depth=100))
-        node.create_subscription(PointStamped, f"/{arm}/wam/teacher_target",
-                                 lambda m, a=arm: targets[a].append(
-                                     (_t(m.header.stamp), np.array([m.point.x, m.point.y, m.point.z]))),
-                                 QoSProfile(depth=100))
+def _record(ros_node, processes, folder, label: str) -> tuple[float, dict]:
+    """One demonstration: (path start in sim time, arm -> recording file of it)."""
+    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    bridge = processes.start("wam_sim_bridge", "sim_bridge")
+    recorder = processes.start("wam_dmp_node", "recorder", ros_args=("-p", f"output_dir:={folder}",
+                                                                     "-p", "use_sim_time:=true"))
+    states, paths = {}, []
+    subs = [ros_node.create_subscription(JointState, f"/{a}/wam/joint_states",
+                                         lambda m, a=a: states.__setitem__(a, m), 10) for a in ARMS]
+    subs.append(ros_node.create_subscription(Path, "/left/wam/teacher_path", paths.append, 10))
+    start = ros_node.create_client(StartRecording, "/recorder/start")
+    stop = ros_node.create_client(Trigger, "/recorder/stop")
     try:
-        group.start("wam_sim_bridge", "sim_bridge")
-        teacher = group.start("wam_sim_bridge", "virtual_teacher", ros_args=("-p", "duration:=5.0", "-p", "prepare_speed_fraction:=0.6"))
-        assert wait_until(lambda: teacher.poll() is not None, 60.0,
-                          poll=lambda: executor.spin_once(timeout_sec=0.01)), group.log(teacher)
-        assert teacher.returncode == 0, group.log(teacher)
-        executor.spin_once(timeout_sec=0.1)
-        path = MirrorPath(duration=5.0)
-        cell = kin.Cell()
-        for b, arm in enumerate(("left", "right")):
-            tt = np.array([t for t, _ in targets[arm]])
-            xt = np.array([x for _, x in targets[arm]])
-            assert len(tt) > 100  # the test subscriber may drop some under load; enough to align
-            # The published targets are the scripted path: both hands, mirror images.
-            np.testing.assert_allclose(xt[0], path.targets(0.0)[0][b], atol=0.02)
-            js = [(t, q) for t, q in states[arm] if tt[0] <= t <= tt[0] + path.duration]
-            q = np.array([q for _, q in js])
-            x = kin.flange_positions(q, cell.base(arm))
-            target_at = np.stack([np.interp([t for t, _ in js], tt, xt[:, i]) for i in range(3)], axis=-1)
-            err = np.linalg.norm(x - target_at, axis=-1)
-            print(f"{arm}: flange-to-path error mean {err.mean() * 1e3:.2f} mm, max {err.max() * 1e3:.2f} mm")
-            assert err.max() < 0.02
-            # It really travelled the path (not a hold at the start).
-            assert np.linalg.norm(x[-1] - path.targets(path.duration)[0][b]) < 0.02
+        assert wait_until(lambda: len(states) == 2 and start.service_is_ready() and stop.service_is_ready(),
+                          60.0, spin), processes.log(bridge) + processes.log(recorder)
+        demo = folder / f"{label}.mcap"
+        future = start.call_async(StartRecording.Request(path=str(demo), topics=[f"/{a}/wam/joint_states" for a in ARMS]))
+        assert wait_until(future.done, 30.0, spin) and future.result().success, processes.log(recorder)
+        teacher = processes.start("wam_sim_bridge", "virtual_teacher", ros_args=TEACHER_ARGS)
+        assert wait_until(lambda: teacher.poll() is not None, 180.0, spin), processes.log(teacher)
+        assert teacher.returncode == 0, processes.log(teacher)
+        future = stop.call_async(Trigger.Request())
+        assert wait_until(future.done, 30.0, spin) and future.result().success, processes.log(recorder)
+        assert wait_until(lambda: bool(paths), 5.0, spin)
+        t0 = Time.from_msg(paths[-1].poses[0].header.stamp).nanoseconds * 1e-9
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        group.stop_all()
+        for sub in subs:
+            ros_node.destroy_subscription(sub)
+        ros_node.destroy_client(start)
+        ros_node.destroy_client(stop)
+        for proc in (recorder, bridge):
+            assert processes.stop(proc) == 0, processes.log(proc)
+    return t0, demo
+
+
+def _guided(demo, t0: float) -> dict:
+    """arm -> (ticks after the path start, positions, velocities) over the path and its settle time."""
+    out = {}
+    k0 = round(t0 / DT)
+    for arm in ARMS:
+        ticks, q, qd = [], [], []
+        for rec in read_messages(demo, topics=[f"/{arm}/wam/joint_states"]):
+            stamp = rec.message.header.stamp
+            k = round((stamp.sec + 1e-9 * stamp.nanosec) / DT) - k0
+            if 0 <= k <= (DURATION + SETTLE) / DT:
+                ticks.append(k)
+                q.append(np.array(rec.message.position))
+                qd.append(np.array(rec.message.velocity))
+        out[arm] = (np.array(ticks), np.array(q), np.array(qd))
+    return out
+
+
+def _flange_ticks(guided: dict) -> dict:
+    """arm -> {tick after the path start: flange position}."""
+    cell = kin.Cell()
+    return {arm: dict(zip(ticks, kin.flange_positions(q, cell.base(arm)))) for arm, (ticks, q, _) in guided.items()}
+
+
+def test_demonstration_is_the_same_under_two_cpu_hogs(ros_node, processes, tmp_path):
+    quiet_t0, quiet = _record(ros_node, processes, tmp_path, "quiet")
+    hogs = [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(2)]
+    try:
+        loaded_t0, loaded = _record(ros_node, processes, tmp_path, "loaded")
+    finally:
+        for hog in hogs:
+            hog.send_signal(signal.SIGKILL)
+            hog.wait(5)
+    guided = {"quiet": _guided(quiet, quiet_t0), "loaded": _guided(loaded, loaded_t0)}
+    a, b = _flange_ticks(guided["quiet"]), _flange_ticks(guided["loaded"])
+    path = MirrorPath(duration=DURATION)
+    n_ticks = int(round((DURATION + SETTLE) / DT)) + 1
+    for i, arm in enumerate(ARMS):
+        # The recorder lost nothing: every tick of the guided motion is in both files.
+        assert len(a[arm]) == n_ticks and len(b[arm]) == n_ticks, (len(a[arm]), len(b[arm]), n_ticks)
+        ticks = sorted(a[arm])
+        xa, xb = np.array([a[arm][k] for k in ticks]), np.array([b[arm][k] for k in ticks])
+        gap = np.linalg.norm(xa - xb, axis=1)
+        print(f"{arm}: quiet vs loaded flange gap max {gap.max() * 1e3:.4f} mm")
+        assert gap.max() < 1e-3
+        # Both follow the scripted path (the hand's spring lags it a little) and reach its end.
+        target = path.targets(np.array(ticks) * DT)[0][:, i]
+        error = np.linalg.norm(xa - target, axis=1)
+        print(f"{arm}: flange-to-path error mean {error.mean() * 1e3:.2f} mm, max {error.max() * 1e3:.2f} mm")
+        assert error.max() < 0.02
+        assert np.linalg.norm(xa[-1] - target[-1]) < 0.01
+    # The guided motion as a demonstration (10 basis functions, 20 ms grid) refits closely.
+    for label, arms in guided.items():
+        for arm, (ticks, q, qd) in arms.items():
+            demo = demonstration_from_samples(ticks * DT, q, kin.JOINT_NAMES, 0.02, qd)
+            _, rms = fit_parameters(demo, config_with_defaults())
+            print(f"{label} {arm}: refit RMS {rms:.5f} rad")
+            assert rms <= 0.01

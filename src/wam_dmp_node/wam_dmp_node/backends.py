@@ -227,6 +227,13 @@ class RobotBackend:
     def _send_and_record(self, commands: Mapping[str, JointTrajectory], duration: float) -> dict[str, _Recording]:
         with self._lock:
             self._recording = {arm: _Recording([], [], []) for arm in commands}
+        # A driver's state and command sides can be different participants, matched at different
+        # times: a command published before its subscriber is matched is lost.
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT
+        while not all(self._publishers[arm].get_subscription_count() > 0 for arm in commands):
+            if time.monotonic() > deadline:
+                raise BackendError(f'no driver subscribes to the trajectory topics of {", ".join(commands)}')
+            time.sleep(0.02)
         start, sent = time.monotonic(), self._ros_now()
         for arm, msg in commands.items():
             msg.header.stamp = self.node.get_clock().now().to_msg()

@@ -17,6 +17,7 @@ Sequence (each wait bounded, failure = error log and exit code 1):
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -189,11 +190,17 @@ class VirtualTeacherNode(Node):
         try:
             if not self._wait(lambda: all(q is not None for q in self._q) and self._sim_now() > 0, self.timeout):
                 raise RuntimeError("no joint_states from both arms or no /clock")
+            # The states come from the bridge's physics process: its command side may be matched later.
+            publishers = self.pub_traj + self.pub_path
+            if not self._wait(lambda: all(pub.get_subscription_count() > 0 for pub in publishers), self.timeout):
+                raise RuntimeError("the bridge does not subscribe to joint_trajectory and teacher_path")
             q_start = start_configurations(self.path, self.seed)
             self.get_logger().info("moving both arms to the path start")
             self._move_to(q_start)
             self._set_hold(False)
-            t0 = self._sim_now() + self.lead
+            # On the path's own sample grid (a multiple of the control period): two demonstrations
+            # then put the same targets on the same ticks from their start.
+            t0 = math.ceil((self._sim_now() + self.lead) * self.path_rate) / self.path_rate
             end = t0 + self.path.duration + self.settle
             for b, publisher in enumerate(self.pub_path):
                 publisher.publish(self.path_message(b, t0))
