@@ -22,8 +22,7 @@ BENCHMARKS = [  # script, arguments
     ('bench_dmp_rollouts.py', []),
     ('bench_episode.py', []),
     ('bench_sim_rollouts.py', []),
-    ('bench_joint_state_rate.py', ['--seconds', '10']),
-    ('bench_joint_state_rate.py', ['--seconds', '10', '--with-rollouts']),
+    ('bench_joint_state_lateness.py', ['--seconds', '30']),
     ('bench_recorder.py', ['--duration', '60']),
     ('bench_efficiency.py', []),
 ]
@@ -67,14 +66,21 @@ def rows() -> list[dict]:
                         measured=f'{sim["engine_physics_steps_per_s"]:.0f} steps/s',
                         baseline=f'bare {sim["bare_physics_steps_per_s"]:.0f} steps/s',
                         ratio=f'{sim["ratio"]:.2f}', met=sim['ratio'] >= 0.8))
-    for name, label in (('joint_state_rate.json', 'idle'), ('joint_state_rate_with_rollouts.json',
-                                                            'while rollout batches run')):
-        rate = load(name)
-        if rate:
-            worst = min(rate['rates_hz'].values())
-            out.append(dict(what=f'live joint_states rate per arm, {label}', target='500 Hz ± 1 %',
-                            measured=', '.join(f'{a} {r:.1f} Hz' for a, r in rate['rates_hz'].items()),
-                            baseline='500 Hz', ratio=f'{worst / 500:.3f}', met=bool(rate['within_1_percent'])))
+    labels = {'idle': 'idle', 'profile': 'sim profile load (rollouts, recorder, teacher)', 'hogs': 'two CPU hogs'}
+    for result in load('joint_state_lateness.json') or []:
+        load_name = result['scenario'].removesuffix('_rt')
+        figures = [result[a] for a in ('left', 'right')]
+        priority = 'SCHED_FIFO' if result['realtime_priority'] else 'normal priority'
+        measured = (f"p50 {max(f['lateness_p50_ms'] for f in figures):.2f} / p99 "
+                    f"{max(f['lateness_p99_ms'] for f in figures):.2f} / max "
+                    f"{max(f['lateness_max_ms'] for f in figures):.1f} ms, "
+                    f"{sum(f['missing_ticks'] for f in figures)} ticks missing, RTF "
+                    f"{min(f['real_time_factor'] for f in figures):.3f}")
+        if 'recorder_missing_ticks' in result:
+            measured += f", recorder missing {sum(result['recorder_missing_ticks'].values())}"
+        out.append(dict(what=f'joint_states lateness per arm, {labels[load_name]}, {priority}',
+                        target=result['target'], measured=measured, baseline='2 ms tick grid',
+                        ratio=f"{max(f['lateness_p99_ms'] for f in figures) / 2.0:.2f}", met=bool(result['met'])))
     recorder = load('recorder.json')
     if recorder:
         lost = sum(recorder['lost'].values())

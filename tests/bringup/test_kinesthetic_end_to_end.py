@@ -8,6 +8,7 @@ from std_srvs.srv import Trigger
 from ros_harness import wait_until
 from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info
 from wam_learning_msgs.srv import FitDemonstration, StartRecording
+from wam_sim_bridge.core.world import default_start
 
 ARMS = ('left', 'right')
 
@@ -36,7 +37,7 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
     demo = tmp_path / 'teach.mcap'
     guiding = []
     ros_node.create_subscription(Path, '/left/wam/teacher_path', guiding.append, 10)
-    teacher = processes.start('wam_sim_bridge', 'virtual_teacher', ros_args=('-p', 'duration:=4.0'))
+    teacher = processes.start('wam_sim_bridge', 'virtual_teacher', ros_args=('-p', 'duration:=4.0', '-p', 'prepare_speed_fraction:=0.6'))
     # The demonstration is the guided motion: record from the teacher's first push on.
     assert wait_until(lambda: bool(guiding), 120.0, spin), processes.log(teacher)
     started = call('start', StartRecording.Request(path=str(demo)))
@@ -63,7 +64,10 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
         assert wait_until(client.service_is_ready, 10.0, spin)
         future = client.call_async(Trigger.Request())
         assert wait_until(future.done, 10.0, spin) and future.result().success
-    assert wait_until(lambda: all(np.max(np.abs(latest[a] - final[a])) > 0.3 for a in ARMS), 30.0, spin)
+    # go_home has ended (the arms rest at home): the replay starts from where they stand.
+    home = default_start()
+    assert wait_until(lambda: all(np.max(np.abs(latest[a] - home)) < 0.01 for a in ARMS), 60.0, spin)
+    assert all(np.max(np.abs(latest[a] - final[a])) > 0.3 for a in ARMS)
     replay = processes.start('wam_dmp_node', 'replay', ros_args=('-p', f'file:={demo}', '-p', 'mode:=trajectory',
                                                                  '-p', 'use_sim_time:=true'))
     assert wait_until(lambda: replay.poll() is not None, 120.0, spin), processes.log(replay)
