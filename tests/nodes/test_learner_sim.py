@@ -24,7 +24,7 @@ def cell(ros_node, processes, tmp_path):
     learner_proc = processes.start('wam_dmp_node', 'learner', ros_args=(
         '-p', f'output_dir:={tmp_path / "episodes"}', '-p', 'execute_timeout:=20.0', '-p', 'demo_dt:=0.03',
         # Three busy processes on two cores: allow the bridge's joint_states a longer pause than a real driver.
-        '-p', 'state_timeout:=5.0'))
+        '-p', 'state_timeout:=5.0', '-p', 'use_sim_time:=true'))
     learner = LearnerClient(ros_node)
     assert learner.wait_ready(), processes.log(learner_proc)
     return learner, bridge, learner_proc
