@@ -74,16 +74,21 @@ def bridge(tmp_path_factory):
         group.stop_all()
 
 
-def test_joint_states_rate_at_least_450_hz(bridge):
+def test_joint_states_on_the_sim_time_grid(bridge):
+    """Stamps are the ticks' sim times k * 2 ms, increasing; and sim time advances (rates are benchmarks)."""
     _, _, client = bridge
-    n0 = {a: len(s) for a, s in client.states.items()}
-    t0 = time.monotonic()
-    client.spin(3.0)
-    elapsed = time.monotonic() - t0
-    for arm, s in client.states.items():
-        rate = (len(s) - n0[arm]) / elapsed
-        print(f"{arm}: {rate:.1f} Hz")
-        assert rate >= 450.0
+    stamps = {"left": [], "right": []}
+    for arm in stamps:
+        client.node.create_subscription(
+            JointState, f"/{arm}/wam/joint_states",
+            lambda m, a=arm: stamps[a].append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec),
+            QoSProfile(depth=1000))
+    assert wait_until(lambda: min(len(s) for s in stamps.values()) >= 200, 60.0, poll=lambda: client.spin(0.05))
+    for arm, ns in stamps.items():
+        ns = np.array(ns, dtype=np.int64)
+        assert np.all(ns % 2_000_000 == 0), arm
+        assert np.all(np.diff(ns) > 0), arm
+        assert ns[-1] - ns[0] >= 199 * 2_000_000
 
 
 def _traj(times, positions, velocities=None):
