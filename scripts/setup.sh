@@ -21,7 +21,9 @@ want="$(sha256sum "$root/requirements.txt" | cut -d' ' -f1)"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "setup: installing the pinned requirements (a few minutes on a fresh machine)"
   # The machine's pip configuration may add local indexes; their "ignored" notes are noise.
-  "$venv/bin/python" -m pip install --disable-pip-version-check -q -r "$root/requirements.txt" 2>&1 \
+  # requirements.txt is the whole closure (a test compares it with pip freeze), so --no-deps
+  # installs exactly it: colcon-core lists a test-rerun plugin the suite must not have.
+  "$venv/bin/python" -m pip install --disable-pip-version-check --no-deps -q -r "$root/requirements.txt" 2>&1 \
     | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
   "$venv/bin/python" "$root/scripts/mend_wheels.py" "$venv"
   echo "$want" > "$stamp"
