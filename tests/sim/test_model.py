@@ -78,12 +78,7 @@ def test_smooth_trajectory_tracked_below_10_mrad():
 
 
 def _controller(world, b, q0):
-    return ArmController(
-        world.control_period,
-        lambda q, qd, qdd: world.inverse_dynamics(b, q, qd, qdd),
-        lambda q: world.gravity(b, q),
-        q0,
-    )
+    return ArmController(lambda q: world.gravity(b, q), q0)
 
 
 def _run(world, ctrls, steps, force=None):

@@ -201,8 +201,7 @@ class LearnerNode(Node):
         scaled, scale = time_scaled(demos, self.demo_dt, self.limit_margin)
         if scale.factor > 1.0:
             if not self.time_scaling:
-                raise ValueError(f'the demonstration is faster than the arm: {scale.describe()}; '
-                                 'set time_scaling true to slow it down')
+                raise ValueError(scale.refusal())
             self.get_logger().info(f'demonstration time-scaled by {scale.factor:.3f} before the fit: '
                                    f'{scale.describe()}')
         return scaled, scale.factor

@@ -21,23 +21,31 @@ fast the machine delivers messages.
 
 from __future__ import annotations
 
+import gc
 import math
 import multiprocessing as mp
 import os
 import signal
+import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time as RosTime
+from rosgraph_msgs.msg import Clock
+from scipy.interpolate import CubicSpline
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 
-from .core.controller import ArmController, Reference
+from .core.controller import ArmController
 from .core.world import CellWorld
 
-# Layout of the shared state block: a sequence counter, then per arm q, qd, tau (7 each).
+# Layout of the shared state block: a sequence counter, then per arm its joint positions (7).
 _SEQ = 0
-_TICK = 1
-_HEADER = 2
+_HEADER = 1
 
 
 @dataclass(frozen=True)
@@ -66,11 +74,10 @@ class HandPath:
     .. math:: f = K (x_d(t) - x) + D (\\dot x_d(t) - \\dot x), \\; |f| \\le f_{max}
 
     Before the first stamp the hand holds the path's first point; after the last it lets go.
+    Sampled by the node when the path arrives, so the loop only indexes it.
     """
 
     def __init__(self, times: np.ndarray, points: np.ndarray, dt: float) -> None:
-        from scipy.interpolate import CubicSpline
-
         first = int(math.ceil(times[0] / dt - 1e-9))
         last = int(math.floor(times[-1] / dt + 1e-9))
         ticks = np.arange(first, last + 1) * dt
@@ -89,18 +96,16 @@ class HandPath:
         return self.positions[i], self.velocities[i]
 
 
-def spawn(config: LoopConfig, ready_timeout: float = 60.0) -> "PhysicsLoop":
-    """Start the physics process and wait (bounded) until its loop runs."""
-    return PhysicsLoop(config, ready_timeout)
-
-
 class PhysicsLoop:
     """Parent-side handle of the physics process: commands in, the latest state out."""
 
-    def __init__(self, config: LoopConfig, ready_timeout: float) -> None:
+    def __init__(self, config: LoopConfig, ready_timeout: float = 60.0) -> None:
+        """Start the physics process and wait (bounded) until its loop runs."""
         self.n_arms = len(config.initial_positions)
         ctx = mp.get_context("spawn")
-        self._shared = ctx.RawArray("d", _HEADER + self.n_arms * 21)
+        self._shared = ctx.RawArray("d", _HEADER + self.n_arms * 7)
+        # Callbacks of a multi-threaded executor send concurrently; a Connection is not thread-safe.
+        self._send_lock = threading.Lock()
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_main, args=(child, config, self._shared), name="sim_bridge_physics",
                                  daemon=True)
@@ -120,18 +125,17 @@ class PhysicsLoop:
 
     def send(self, *command) -> None:
         """Queue a command for the loop (applied at the start of its next tick)."""
-        self._conn.send(command)
+        with self._send_lock:
+            self._conn.send(command)
 
-    def state(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-        """(tick, q, qd, tau) of the latest tick, each array (n_arms, 7): a consistent snapshot."""
+    def positions(self) -> np.ndarray:
+        """Joint positions (n_arms, 7) of the latest tick: a consistent snapshot."""
         shared = self._shared
         while True:
             before = shared[_SEQ]
             block = np.frombuffer(shared, dtype=float).copy()
             if before == shared[_SEQ] and int(before) % 2 == 0:
-                break
-        arms = block[_HEADER:].reshape(self.n_arms, 3, 7)
-        return int(block[_TICK]), arms[:, 0].copy(), arms[:, 1].copy(), arms[:, 2].copy()
+                return block[_HEADER:].reshape(self.n_arms, 7)
 
     def close(self, timeout: float = 5.0) -> None:
         """Stop the loop (bounded wait, then kill)."""
@@ -179,11 +183,6 @@ def _main(conn, config: LoopConfig, shared) -> None:
 
 class _Loop:
     def __init__(self, config: LoopConfig, shared) -> None:
-        import gc
-
-        import rclpy
-        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-
         self.config = config
         self.shared = shared
         self.world = CellWorld(initial_positions=config.initial_positions, **config.world_kwargs)
@@ -191,7 +190,7 @@ class _Loop:
         self.model = CellWorld(arms=("left",), floor=False, time_step=self.world.time_step,
                                substeps=self.world.substeps)
         q0 = np.asarray(config.initial_positions, float)
-        self.ctrl = [ArmController(self.dt, self._dynamics, self._gravity, q0[b]) for b in range(len(q0))]
+        self.ctrl = [ArmController(self._gravity, q0[b]) for b in range(len(q0))]
         self.hand: list[HandPath | None] = [None] * len(q0)
         self.wrench: list[tuple[np.ndarray, int]] = [(np.zeros(3), -1)] * len(q0)
         self.tick = 0
@@ -211,11 +210,6 @@ class _Loop:
         gc.freeze()
 
     def _make_messages(self, state_qos, latest_qos) -> None:
-        from geometry_msgs.msg import PoseStamped
-        from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Bool
-
         node, topics = self.node, self.config.topics
         self.pub_js = [node.create_publisher(JointState, t, state_qos) for t in topics["joint_states"]]
         self.pub_pose = [node.create_publisher(PoseStamped, t, state_qos) for t in topics["pose"]]
@@ -231,9 +225,6 @@ class _Loop:
         self.done_msg = Bool()
         self.clock_msg = Clock()
 
-    def _dynamics(self, q, qd, qdd):
-        return self.model.inverse_dynamics(0, q, qd, qdd)
-
     def _gravity(self, q):
         return self.model.gravity(0, q)
 
@@ -245,20 +236,18 @@ class _Loop:
         if kind == "stop":
             return False
         b = command[1]
-        q_now = self._q[b]
         if kind == "track":
-            self.ctrl[b].track_reference(Reference(*command[2:]))
+            self.ctrl[b].track(command[2])
         elif kind == "hold":
-            self.ctrl[b].hold(q_now)
+            self.ctrl[b].hold(self._q[b])
         elif kind == "free":
             self.ctrl[b].free()
         elif kind == "gravity_comp":
-            self.ctrl[b].set_gravity_comp(command[2], q_now)
+            self.ctrl[b].set_gravity_comp(command[2])
         elif kind == "wrench":
             self.wrench[b] = (np.asarray(command[2], float), self.tick + self.config.force_ticks)
         elif kind == "hand_path":
-            times, points = command[2], command[3]
-            self.hand[b] = HandPath(times, points, self.dt) if len(times) else None
+            self.hand[b] = command[2]
         return True
 
     def _hand_force(self, b: int, target: np.ndarray, target_velocity: np.ndarray) -> np.ndarray:
@@ -275,7 +264,7 @@ class _Loop:
         cfg, w, dt = self.config, self.world, self.dt
         n_arms = len(self.ctrl)
         view = np.frombuffer(self.shared, dtype=float)
-        arms_view = view[_HEADER:].reshape(n_arms, 3, 7)
+        positions_view = view[_HEADER:].reshape(n_arms, 7)
         self._q, _ = w.states()
         anchor_wall, anchor_tick = time.monotonic(), 0
         wall_epoch = time.time() - anchor_wall
@@ -304,8 +293,7 @@ class _Loop:
                     else:
                         w.apply_flange_force(b, self._hand_force(b, *target))
             view[_SEQ] += 1
-            arms_view[:, 0], arms_view[:, 1], arms_view[:, 2] = q, qd, tau
-            view[_TICK] = k
+            positions_view[:] = q
             view[_SEQ] += 1
             poses = [w.flange_pose(b) for b in range(n_arms)]
             w.step()
@@ -339,8 +327,6 @@ class _Loop:
                 self.pub_done[b].publish(self.done_msg)
 
     def close(self) -> None:
-        import rclpy
-
         try:
             self.node.destroy_node()
             rclpy.try_shutdown(context=self.context)

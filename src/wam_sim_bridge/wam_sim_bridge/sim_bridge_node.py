@@ -18,9 +18,9 @@ Node-wide: ``/sim_bridge/execute_rollouts`` (wam_learning_msgs/srv/ExecuteRollou
 reasons on ``/sim_bridge/rejections`` (std_msgs/String "<arm>: <reason>", reliable, transient
 local, depth 50) and ``/clock`` (at clock_rate) when use_sim_clock is true.
 
-QoS: joint_states, pose and the command topics are reliable, keep-last depth 10 (what Barrett's
-wam_node and ros2_control publish with, so a recorder or controller on default QoS matches and
-a reliable recorder loses nothing); teacher_wrench is best effort depth 1 (only the newest force
+QoS: joint_states and pose are reliable, keep-last with 0.2 s of history (so a reliable reader
+that was descheduled for a while still gets its repairs; a reader on default QoS matches), the
+command topics reliable depth 10; teacher_path reliable depth 1; teacher_wrench is best effort depth 1 (only the newest force
 matters); /clock is best effort depth 1 like Gazebo's.
 
 The physics + publish loop runs in a process of its own (physics_process.py): ticks on a fixed
@@ -43,6 +43,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -55,7 +56,7 @@ from wam_learning_msgs.srv import ExecuteRollouts
 from .core.controller import build_reference, min_jerk_move
 from .core.rollouts import ArmCommand, RolloutEngine, RolloutWorker
 from .core.world import ARMS, CellWorld, default_start
-from .physics_process import LoopConfig, spawn
+from .physics_process import HandPath, LoopConfig, PhysicsLoop
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
@@ -67,7 +68,8 @@ REJECTION_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
 )
-MAX_PATH_POSES = 100_000  # ~17 min of hand targets at 100 Hz
+MAX_PATH_POSES = 100_000
+MAX_PATH_DURATION = 120.0  # s: a hand path is sampled per tick, ~60 k ticks at 500 Hz
 WORKSPACE_RADIUS = 3.0  # m around the world origin: a hand target outside is no hand
 
 
@@ -93,7 +95,7 @@ def path_arrays(msg: Path) -> tuple[np.ndarray, np.ndarray]:
     n = len(msg.poses)
     if n > MAX_PATH_POSES:
         raise ValueError(f"{n} poses, at most {MAX_PATH_POSES}")
-    times = np.array([p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec for p in msg.poses], float)
+    times = np.array([Time.from_msg(p.header.stamp).nanoseconds * 1e-9 for p in msg.poses], float)
     points = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses], float)
     points = points.reshape(n, 3)
     if not np.all(np.isfinite(points)):
@@ -102,6 +104,8 @@ def path_arrays(msg: Path) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"a target is more than {WORKSPACE_RADIUS} m from the world origin")
     if n > 1 and np.any(np.diff(times) <= 0):
         raise ValueError("stamps not strictly increasing")
+    if n > 1 and times[-1] - times[0] > MAX_PATH_DURATION:
+        raise ValueError(f"the path lasts {times[-1] - times[0]:.1f} s, at most {MAX_PATH_DURATION:g} s")
     return times, points
 
 
@@ -159,15 +163,15 @@ class SimBridgeNode(Node):
             raise ValueError("initial_positions needs 7 values, or 7 per arm")
         q0 = np.asarray(initial, float).reshape(len(self.arm_names), 7)
         world_kwargs = dict(cell=cell, arms=tuple(self.arm_names), time_step=1.0 / physics_rate, substeps=substeps)
-        self.dt = 1.0 / physics_rate * substeps
         # Planning model: a single-arm world (the dynamics of an upright base do not depend on
         # where it stands) for the feed-forward of commanded trajectories.
         self._model = CellWorld(arms=("left",), floor=False, time_step=1.0 / physics_rate, substeps=substeps)
+        self.dt = self._model.control_period
         self._model_lock = threading.Lock()
         self._gravity_comp = [True] * len(self.arm_names)
         ns_list = ["/" + ns.strip("/") for ns in namespaces]
         resolve = self.resolve_topic_name
-        self._loop = spawn(LoopConfig(
+        self._loop = PhysicsLoop(LoopConfig(
             world_kwargs=dict(world_kwargs, gui=gui),
             initial_positions=q0,
             topics={kind: [resolve(f"{ns}/{kind}") for ns in ns_list]
@@ -240,12 +244,11 @@ class SimBridgeNode(Node):
 
     def measured(self, b: int) -> np.ndarray:
         """Arm b's joint positions at the latest physics tick."""
-        return self._loop.state()[1][b]
+        return self._loop.positions()[b]
 
     def _track(self, b: int, traj, q_now: np.ndarray) -> None:
         gravity = None if self._gravity_comp[b] else self._gravity
-        ref = build_reference(traj, q_now, self.dt, self._dynamics, gravity)
-        self._loop.send("track", b, ref.q, ref.qd, ref.ff)
+        self._loop.send("track", b, build_reference(traj, q_now, self.dt, self._dynamics, gravity))
 
     # --- commands ----------------------------------------------------------------------------
 
@@ -274,7 +277,7 @@ class SimBridgeNode(Node):
     def _on_hand_path(self, b: int, msg: Path) -> None:
         try:
             times, points = path_arrays(msg)
-            self._loop.send("hand_path", b, times, points)
+            self._loop.send("hand_path", b, HandPath(times, points, self.dt) if len(times) else None)
         except ValueError as exc:
             self.get_logger().warn(f"{self.arm_names[b]}: teacher path dropped: {exc}")
 

@@ -12,7 +12,6 @@ the arm as in Barrett's ``idle()`` teach mode.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 from typing import Callable
 
@@ -148,24 +147,17 @@ def feedback_torque(q_des: np.ndarray, qd_des: np.ndarray, q: np.ndarray, qd: np
 class ArmController:
     """Live controller of one arm: hold, track, free drive, gravity compensation on/off (SPEC 9.1).
 
-    Thread-safe: commands come from service/topic callbacks while the
-    physics loop calls :meth:`torque` every control tick.
+    Commands and :meth:`torque` come from the one physics loop (physics_process.py), between ticks.
     """
 
     HOLD, TRACK, FREE = "hold", "track", "free"
 
-    def __init__(self, dt: float, dynamics: DynamicsFn, gravity: Callable[[np.ndarray], np.ndarray], q0: np.ndarray):
-        self.dt = float(dt)
-        self._dynamics = dynamics
+    def __init__(self, gravity: Callable[[np.ndarray], np.ndarray], q0: np.ndarray):
         self._gravity = gravity
-        self._lock = threading.Lock()
         self.gravity_comp = True
         self.mode = self.HOLD
         self._ref: Reference | None = None
         self._tick = 0
-        self._sq_err = 0.0
-        self._n_err = 0
-        self.last_rms = 0.0
         self._set_hold(np.asarray(q0, float))
 
     def _set_hold(self, q: np.ndarray) -> None:
@@ -176,34 +168,23 @@ class ArmController:
 
     def hold(self, q_now: np.ndarray) -> None:
         """Hold the given (measured) pose, cancelling any trajectory."""
-        with self._lock:
-            self._set_hold(np.asarray(q_now, float))
+        self._set_hold(np.asarray(q_now, float))
 
     def free(self) -> None:
         """Gravity-compensated free drive (Barrett ``idle()``)."""
-        with self._lock:
-            self.mode = self.FREE
-            self._ref = None
+        self.mode = self.FREE
+        self._ref = None
 
-    def set_gravity_comp(self, on: bool, q_now: np.ndarray) -> None:
+    def set_gravity_comp(self, on: bool) -> None:
         """Switch the gravity term; a running trajectory keeps the feed-forward it was planned with."""
-        with self._lock:
-            self.gravity_comp = bool(on)
-            if self.mode == self.HOLD:
-                self._set_hold(self._hold_q)
+        self.gravity_comp = bool(on)
+        if self.mode == self.HOLD:
+            self._set_hold(self._hold_q)
 
-    def track(self, traj: ValidTrajectory, q_now: np.ndarray) -> None:
-        """Start tracking a validated command from the measured pose."""
-        self.track_reference(
-            build_reference(traj, q_now, self.dt, self._dynamics, None if self.gravity_comp else self._gravity)
-        )
-
-    def track_reference(self, ref: Reference) -> None:
-        """Start tracking a reference already sampled on this controller's grid."""
-        with self._lock:
-            self._ref, self._tick = ref, 0
-            self._sq_err, self._n_err = 0.0, 0
-            self.mode = self.TRACK
+    def track(self, ref: Reference) -> None:
+        """Start tracking a reference sampled on the control grid (:func:`build_reference`)."""
+        self._ref, self._tick = ref, 0
+        self.mode = self.TRACK
 
     @property
     def move_is_done(self) -> bool:
@@ -212,20 +193,15 @@ class ArmController:
 
     def torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques for this tick; advances a tracked trajectory by one tick."""
-        with self._lock:
-            if self.mode == self.TRACK:
-                ref, k = self._ref, self._tick
-                e = ref.q[k] - q
-                self._sq_err += float(e @ e)
-                self._n_err += e.size
-                tau = ref.ff[k] + feedback_torque(ref.q[k], ref.qd[k], q, qd)
-                self._tick += 1
-                if self._tick >= len(ref):
-                    self.last_rms = float(np.sqrt(self._sq_err / max(self._n_err, 1)))
-                    self._set_hold(ref.q[-1])
-            elif self.mode == self.HOLD:
-                tau = self._hold_ff + feedback_torque(self._hold_q, np.zeros(7), q, qd)
-            else:
-                g = self._gravity(q) if self.gravity_comp else 0.0
-                tau = g - FREE_DAMPING * qd
+        if self.mode == self.TRACK:
+            ref, k = self._ref, self._tick
+            tau = ref.ff[k] + feedback_torque(ref.q[k], ref.qd[k], q, qd)
+            self._tick += 1
+            if self._tick >= len(ref):
+                self._set_hold(ref.q[-1])
+        elif self.mode == self.HOLD:
+            tau = self._hold_ff + feedback_torque(self._hold_q, np.zeros(7), q, qd)
+        else:
+            g = self._gravity(q) if self.gravity_comp else 0.0
+            tau = g - FREE_DAMPING * qd
         return np.clip(tau, -EFFORT_LIMITS, EFFORT_LIMITS)
