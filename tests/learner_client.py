@@ -2,7 +2,7 @@
 import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from ros_harness import wait_until
+from ros_harness import wait_answering, wait_until
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
 
@@ -30,22 +30,10 @@ class LearnerClient:
         self.node.executor_for_test.spin_once(timeout_sec=0.05)
 
     def wait_ready(self, timeout: float = 30.0) -> bool:
-        """Services discovered and answering: a reply can be lost while discovery still matches the
-        server's reply writer to this client, so each service first gets a request it refuses
-        (changing nothing), repeated until answered."""
-        if not wait_until(lambda: all(c.service_is_ready() for c in self.clients.values()), timeout, self.spin):
-            return False
-        probes = {'start': StartEpisode.Request(), 'cancel': CancelEpisode.Request(episode_id='no such episode'),
-                  'status': GetEpisodeStatus.Request(episode_id='no such episode')}
-        for kind, request in probes.items():
-            for _ in range(5):
-                future = self.clients[kind].call_async(request)
-                if wait_until(future.done, 5.0, self.spin):
-                    break
-                self.clients[kind].remove_pending_request(future)
-            else:
-                return False
-        return True
+        """Every service answers this client (ros_harness.wait_answering)."""
+        refused = {'start': StartEpisode.Request(), 'cancel': CancelEpisode.Request(episode_id='no such episode'),
+                   'status': GetEpisodeStatus.Request(episode_id='no such episode')}
+        return all(wait_answering(self.clients[kind], request, timeout, self.spin) for kind, request in refused.items())
 
     def call(self, kind: str, request, timeout: float = 30.0):
         future = self.clients[kind].call_async(request)

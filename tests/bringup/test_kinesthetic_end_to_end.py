@@ -5,7 +5,7 @@ from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from ros_harness import wait_until
+from ros_harness import wait_answering, wait_until
 from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info
 from wam_learning_msgs.srv import FitDemonstration, StartRecording
 from wam_sim_bridge.core.world import default_start
@@ -27,7 +27,11 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
     clients = {'start': ros_node.create_client(StartRecording, '/recorder/start'),
                'stop': ros_node.create_client(Trigger, '/recorder/stop'),
                'fit': ros_node.create_client(FitDemonstration, '/dmp/fit_demonstration')}
-    assert wait_until(lambda: all(c.service_is_ready() for c in clients.values()) and len(latest) == 2, 60.0, spin)
+    assert wait_until(lambda: len(latest) == 2, 60.0, spin)
+    # Refused requests (the folder exists, nothing is recording, nothing to fit) show each service answers.
+    refused = {'start': StartRecording.Request(path=str(tmp_path)), 'stop': Trigger.Request(),
+               'fit': FitDemonstration.Request()}
+    assert all(wait_answering(clients[kind], refused[kind], 60.0, spin) for kind in clients)
 
     def call(kind, request):
         future = clients[kind].call_async(request)

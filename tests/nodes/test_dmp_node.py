@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from ros_harness import wait_until
+from ros_harness import wait_answering, wait_until
 from wam_dmp_node.conversions import parameters_to_msg, rollout_to_msg, trajectory_arrays
 from wam_dmp_node.core.demonstration import min_jerk_demonstration
 from wam_dmp_node.core.dmp import DmpConfig, fit_dmp
@@ -16,18 +16,14 @@ def dmp_service(ros_node, processes):
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
     clients = {'generate': ros_node.create_client(GenerateTrajectory, '/dmp/generate_trajectory'),
                'fit': ros_node.create_client(FitDemonstration, '/dmp/fit_demonstration')}
-    assert wait_until(lambda: all(c.service_is_ready() for c in clients.values()), 30.0, spin), \
-        processes.log(proc)
+    # Empty requests are refused (no weights, no demonstration): readiness changes nothing.
+    refused = {'generate': GenerateTrajectory.Request(), 'fit': FitDemonstration.Request()}
+    assert all(wait_answering(clients[kind], refused[kind], 30.0, spin) for kind in clients), processes.log(proc)
 
     def call(kind, request):
-        # A response can be lost while discovery still matches the server's reply writer to this
-        # client; both services are pure functions, so asking again is safe.
-        for _ in range(3):
-            future = clients[kind].call_async(request)
-            if wait_until(future.done, 10.0, spin):
-                return future.result()
-            clients[kind].remove_pending_request(future)
-        raise AssertionError(f'{kind}: no response to three requests')
+        future = clients[kind].call_async(request)
+        assert wait_until(future.done, 30.0, spin), f'{kind}: no response'
+        return future.result()
 
     yield call
     assert proc.poll() is None, 'the dmp node died during the test'

@@ -17,7 +17,7 @@ from rclpy.time import Time  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from ros_harness import wait_until  # noqa: E402
+from ros_harness import wait_answering, wait_until  # noqa: E402
 from wam_dmp_node.core import kinematics as kin  # noqa: E402
 from wam_dmp_node.core.demo_sources import demonstration_from_samples  # noqa: E402
 from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters  # noqa: E402
@@ -43,8 +43,10 @@ def _record(ros_node, processes, folder, label: str) -> tuple[float, dict]:
     start = ros_node.create_client(StartRecording, "/recorder/start")
     stop = ros_node.create_client(Trigger, "/recorder/stop")
     try:
-        assert wait_until(lambda: len(states) == 2 and start.service_is_ready() and stop.service_is_ready(),
-                          60.0, spin), processes.log(bridge) + processes.log(recorder)
+        assert wait_until(lambda: len(states) == 2, 60.0, spin), processes.log(bridge)
+        # Refused requests (the folder exists, nothing is recording) show both services answer.
+        assert wait_answering(start, StartRecording.Request(path=str(folder)), 60.0, spin), processes.log(recorder)
+        assert wait_answering(stop, Trigger.Request(), 60.0, spin), processes.log(recorder)
         demo = folder / f"{label}.mcap"
         future = start.call_async(StartRecording.Request(path=str(demo), topics=[f"/{a}/wam/joint_states" for a in ARMS]))
         assert wait_until(future.done, 30.0, spin) and future.result().success, processes.log(recorder)

@@ -23,7 +23,7 @@ from trajectory_msgs.msg import JointTrajectory
 from wam_dmp_node.conversions import duration_seconds, trajectory_arrays, trajectory_to_msg
 from wam_dmp_node.core.dmp import Rollouts
 from wam_dmp_node.core.kinematics import JOINT_NAMES, VELOCITY_LIMITS
-from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, validate_trajectory
+from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
 
@@ -199,7 +199,7 @@ class RobotBackend:
         """A slow straight joint-space move from the measured pose to each arm's start pose."""
         moves, duration = {}, 0.0
         for arm, start in starts.items():
-            current = self.measured(arm)
+            current = measured_start(self.measured(arm))
             speed = VELOCITY_LIMITS * self.start_speed_fraction
             duration = max(duration, float(np.max(np.abs(start - current) / speed)), 0.5)
             moves[arm] = (current, start)

@@ -30,7 +30,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_dmp_node.core.kinematics import VELOCITY_LIMITS
-from wam_dmp_node.core.trajectory_validation import DEFAULT_LIMIT_MARGIN, slowest, time_scale_needed
+from wam_dmp_node.core.trajectory_validation import (DEFAULT_LIMIT_MARGIN, measured_start, slowest,
+                                                     time_scale_needed)
 from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info, read_messages
 from wam_dmp_node.node_main import run_node
 from wam_dmp_node.recorder_node import message_class
@@ -111,7 +112,6 @@ class ReplayNode(Node):
         self.limit_margin = float(p('limit_margin', DEFAULT_LIMIT_MARGIN, ParameterDescriptor(
             description='time-scaled motions use at most this fraction of the velocity and '
                         'acceleration limits')).value)
-        self.time_scale = 1.0
 
         if not self.file:
             raise ValueError("parameter 'file' is required")
@@ -274,9 +274,7 @@ class ReplayNode(Node):
         if scale.factor <= 1.0:
             return
         if not self.time_scaling:
-            raise ValueError(f'the demonstration is faster than the arm: {scale.describe()}; '
-                             'set time_scaling true to slow it down')
-        self.time_scale = scale.factor
+            raise ValueError(scale.refusal())
         for arm, (t, q, qd, names) in self._demos.items():
             self._demos[arm] = (t * scale.factor, q, qd / scale.factor, names)
         self.get_logger().info(f'demonstration time-scaled by {scale.factor:.3f} to stay within the '
@@ -299,7 +297,7 @@ class ReplayNode(Node):
             needed = 1.5 * float(np.max(np.abs(q[0] - measured) / (START_MOVE_SPEED * VELOCITY_LIMITS)))
             shift = max(self.start_move_duration, needed)
             points.append(JointTrajectoryPoint(
-                positions=measured.tolist(), velocities=[0.0] * len(names),
+                positions=measured_start(measured).tolist(), velocities=[0.0] * len(names),
                 time_from_start=_duration_msg(0.0)))
         for k in range(t.size):
             points.append(JointTrajectoryPoint(

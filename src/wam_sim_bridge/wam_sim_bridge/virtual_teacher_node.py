@@ -4,13 +4,13 @@ Sequence (each wait bounded, failure = error log and exit code 1):
  1. wait for both arms' joint_states and the bridge's /clock (the node always runs on sim time);
  2. move both arms to the path start (left by IK, right by the exact joint mirror) with a slow
     joint_trajectory from the measured pose, and wait until they are there;
- 3. put the arms in free drive itself (``hold_joint_pos`` false);
- 4. send each hand's whole path at once on ``<ns>/teacher_path`` (nav_msgs/Path, world frame):
+ 3. send each hand's whole path at once on ``<ns>/teacher_path`` (nav_msgs/Path, world frame):
     the scripted motion (core.teacher.MirrorPath, mirror-symmetric about the cell plane
     x = l1 / 2) sampled at path_rate, stamped in sim time from ``lead_time`` after now, plus
     ``settle_time`` at its end point. The bridge's physics pulls each flange toward the path at
     every tick's sim time with a hand's spring-damper, so the demonstration is a function of
     sim time alone, however busy the machine;
+ 4. put the arms in free drive itself (``hold_joint_pos`` false): the hands hold them;
  5. when sim time has passed the path: ``hold_joint_pos`` true when hold_at_end (default), log
     the flange-to-path error and exit 0.
 """
@@ -36,6 +36,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wam_dmp_node.core import kinematics as kin
+from wam_dmp_node.core.trajectory_validation import measured_start
 from wam_dmp_node.node_main import run_node
 
 from .core.controller import interpolate, min_jerk_move
@@ -43,6 +44,7 @@ from .core.teacher import MirrorPath, start_configurations
 from .sim_bridge_node import PATH_QOS, STATE_QOS, _duration
 
 ARMS = ("left", "right")
+ARRIVED = 2e-3  # rad and rad/s: the arms are at the path start, at rest
 
 
 class VirtualTeacherNode(Node):
@@ -71,7 +73,7 @@ class VirtualTeacherNode(Node):
             "ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0], "left arm IK seed and rest pose for the path start (rad)"
         ), float)
         self.path_rate = float(p("path_rate", 100.0, "samples per second of the sent hand path (Hz)"))
-        self.lead = float(p("lead_time", 0.5, "the path starts this long after it is sent (s, sim time)"))
+        self.lead = float(p("lead_time", 1.0, "the path starts this long after it is sent (s, sim time)"))
         self.prepare_speed = float(p(
             "prepare_speed_fraction", 0.3, "peak joint speed of the move to the path start, fraction of the limits"
         ))
@@ -83,6 +85,7 @@ class VirtualTeacherNode(Node):
         self.bases = [cell.base(a) for a in ARMS]
         self._lock = threading.Lock()
         self._q: list[np.ndarray | None] = [None, None]
+        self._qd: list[np.ndarray | None] = [None, None]
         cbg = ReentrantCallbackGroup()
         self.pub_path, self.pub_traj, self.hold_clients = [], [], []
         for b, ns in enumerate(namespaces):
@@ -115,8 +118,9 @@ class VirtualTeacherNode(Node):
             q = np.asarray(msg.position, float)[idx]
         except (ValueError, IndexError):
             return
+        qd = np.asarray(msg.velocity, float)[idx] if len(msg.velocity) == len(msg.name) else np.zeros(7)
         with self._lock:
-            self._q[b] = q
+            self._q[b], self._qd[b] = q, qd
 
     def path_message(self, b: int, t0: float) -> Path:
         """Arm b's hand path from sim time t0: the scripted motion, then settle_time at its end."""
@@ -155,7 +159,7 @@ class VirtualTeacherNode(Node):
     def _move_to(self, q_goal: np.ndarray) -> None:
         """Slow joint moves from the measured poses to q_goal (2, 7), waited for."""
         with self._lock:
-            q_now = [q.copy() for q in self._q]
+            q_now = [measured_start(q) for q in self._q]
         longest = 0.0
         for b in range(2):
             move = min_jerk_move(q_now[b], q_goal[b], self.prepare_speed)
@@ -173,8 +177,11 @@ class VirtualTeacherNode(Node):
             longest = max(longest, float(t[-1]))
 
         def arrived() -> bool:
+            # At rest at the start: a demonstration that begins from a still-moving arm would carry
+            # that motion into free drive.
             with self._lock:
-                return all(np.max(np.abs(self._q[b] - q_goal[b])) < 5e-3 for b in range(2))
+                return all(np.max(np.abs(self._q[b] - q_goal[b])) < ARRIVED and np.max(np.abs(self._qd[b])) < ARRIVED
+                           for b in range(2))
 
         if not self._wait(arrived, longest * 10.0 + self.timeout):
             raise RuntimeError("the arms did not reach the path start (trajectory rejected? see sim_bridge log)")
@@ -197,13 +204,14 @@ class VirtualTeacherNode(Node):
             q_start = start_configurations(self.path, self.seed)
             self.get_logger().info("moving both arms to the path start")
             self._move_to(q_start)
-            self._set_hold(False)
             # On the path's own sample grid (a multiple of the control period): two demonstrations
             # then put the same targets on the same ticks from their start.
             t0 = math.ceil((self._sim_now() + self.lead) * self.path_rate) / self.path_rate
             end = t0 + self.path.duration + self.settle
+            # The hands take hold of the flanges (at the path start) before the arms are let go.
             for b, publisher in enumerate(self.pub_path):
                 publisher.publish(self.path_message(b, t0))
+            self._set_hold(False)
             self.get_logger().info(
                 f"free drive: guiding both hands for {self.path.duration:g} s from sim time {t0:.3f} s"
             )

@@ -150,6 +150,16 @@ def validate_trajectory(
     return ValidTrajectory(t, q, v, a)
 
 
+def measured_start(measured: np.ndarray, lower: np.ndarray = kin.JOINT_LOWER,
+                   upper: np.ndarray = kin.JOINT_UPPER) -> np.ndarray:
+    """A measured pose as the first point of a command from it: clipped into the joint limits.
+
+    An arm holding a pose on a limit (the start-up pose has J2 and J4 on theirs) reads a hair
+    beyond it; the command must still start inside, within the start tolerance of the arm.
+    """
+    return np.clip(np.asarray(measured, dtype=float), lower, upper)
+
+
 DEFAULT_LIMIT_MARGIN = 0.9  # time-scaled motions use at most this fraction of each limit
 
 
@@ -167,6 +177,10 @@ class TimeScale:
         unit = "rad/s" if self.kind == "velocity" else "rad/s^2"
         return (f"{self.joint} reaches {self.peak:.4g} {unit} ({self.kind} limit {self.limit:.4g} {unit}, "
                 f"margin {self.margin_used:.2f})")
+
+    def refusal(self) -> str:
+        """Why a demonstration is refused when time scaling is off."""
+        return f"the demonstration is faster than the arm: {self.describe()}; set time_scaling true to slow it down"
 
     @property
     def margin_used(self) -> float:
