@@ -20,10 +20,13 @@ def run_node(make_node: Callable[[], Node], args: Optional[list] = None,
     destroy_node() still has a working context (to stop threads, finish files, publish a
     last message). Both exit 0. finished(node) ends the loop for a node with a job of its
     own; its exit_code attribute, if set, is the exit code. A ValueError while building the
-    node (a bad parameter) is printed and exits 1.
+    node (a bad parameter) is printed and exits 1; SIGINT while it is being built exits 0.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
     terminate = threading.Event()
+    # rclpy's SIGINT handler shuts the context down, then calls the handler it found: this one,
+    # so no KeyboardInterrupt lands at a random point (a finalizer, half-built node).
+    signal.signal(signal.SIGINT, lambda *_: terminate.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
     signal.signal(signal.SIGTERM, lambda *_: terminate.set())
     node = None
     code = 0
@@ -39,6 +42,10 @@ def run_node(make_node: Callable[[], Node], args: Optional[list] = None,
     except ValueError as error:
         print(f'{os.path.basename(sys.argv[0])}: {error}', file=sys.stderr)
         code = 1
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT during start-up shut the context down under the node being built: a clean stop.
     finally:
         executor.shutdown()
         if node is not None:

@@ -111,13 +111,15 @@ class PhysicsLoop:
                                  daemon=True)
         self._proc.start()
         child.close()
-        if not self._conn.poll(ready_timeout):
+        try:
+            if not self._conn.poll(ready_timeout):
+                raise RuntimeError(f"the physics process did not start within {ready_timeout} s")
+            status, detail = self._conn.recv()
+            if status != "ready":
+                raise RuntimeError(f"the physics process failed to start: {detail}")
+        except BaseException:  # a failure, or a shutdown while waiting: never leave the process behind
             self.close()
-            raise RuntimeError(f"the physics process did not start within {ready_timeout} s")
-        status, detail = self._conn.recv()
-        if status != "ready":
-            self.close()
-            raise RuntimeError(f"the physics process failed to start: {detail}")
+            raise
         self.scheduling = detail
 
     def alive(self) -> bool:
@@ -167,22 +169,30 @@ def _set_realtime(priority: int) -> str:
 
 
 def _main(conn, config: LoopConfig, shared) -> None:
-    """Entry of the physics process. Signals are the node's business: it stops us by pipe."""
+    """Entry of the physics process.
+
+    A terminal's Ctrl-C is the node's business (it stops us by pipe, after its own clean-up);
+    SIGTERM (Process.terminate(), also at the node's exit) ends the loop cleanly.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
-        loop = _Loop(config, shared)
+        loop = _Loop(config, shared, stop)
     except Exception as exc:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
     try:
         loop.run(conn)
+    except (BrokenPipeError, EOFError):
+        pass  # the node is gone: nothing left to serve
     finally:
         loop.close()
 
 
 class _Loop:
-    def __init__(self, config: LoopConfig, shared) -> None:
+    def __init__(self, config: LoopConfig, shared, stop: threading.Event) -> None:
+        self.stop = stop
         self.config = config
         self.shared = shared
         self.world = CellWorld(initial_positions=config.initial_positions, **config.world_kwargs)
@@ -268,7 +278,7 @@ class _Loop:
         self._q, _ = w.states()
         anchor_wall, anchor_tick = time.monotonic(), 0
         wall_epoch = time.time() - anchor_wall
-        while True:
+        while not self.stop.is_set():
             while conn.poll():
                 try:
                     command = conn.recv()

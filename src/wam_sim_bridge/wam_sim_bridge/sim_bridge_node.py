@@ -188,6 +188,18 @@ class SimBridgeNode(Node):
             realtime_priority=priority,
             joint_names=tuple(kin.JOINT_NAMES),
         ))
+        try:
+            self._serve(ns_list, world_kwargs, use_worker)
+        except BaseException:  # e.g. a shutdown during start-up: never leave the physics process behind
+            self._loop.close()
+            raise
+        self.get_logger().info(
+            f"sim_bridge: arms {self.arm_names} in {ns_list}, {self.rate:g} Hz loop ({self._loop.scheduling}), "
+            f"physics {physics_rate:g} Hz, sim clock {f'{clock_rate:g} Hz' if self.use_sim_clock else 'off'}"
+        )
+
+    def _serve(self, ns_list: list[str], world_kwargs: dict, use_worker: bool) -> None:
+        """The node's side: rollout worker, subscriptions, services."""
         self._rollouts = RolloutWorker(**world_kwargs) if use_worker else RolloutEngine(**world_kwargs)
         self._rollout_lock = threading.Lock()
         self.exit_code: int | None = None
@@ -219,10 +231,6 @@ class SimBridgeNode(Node):
             ExecuteRollouts, "/sim_bridge/execute_rollouts", self._execute_rollouts, callback_group=self._rollout_group
         )
         self.create_timer(0.5, self._watch_loop, callback_group=cbg)
-        self.get_logger().info(
-            f"sim_bridge: arms {self.arm_names} in {ns_list}, {self.rate:g} Hz loop ({self._loop.scheduling}), "
-            f"physics {physics_rate:g} Hz, sim clock {f'{clock_rate:g} Hz' if self.use_sim_clock else 'off'}"
-        )
 
     def _param(self, name: str, default, description: str):
         return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
