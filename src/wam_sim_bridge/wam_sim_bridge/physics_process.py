@@ -73,7 +73,8 @@ class HandPath:
 
     .. math:: f = K (x_d(t) - x) + D (\\dot x_d(t) - \\dot x), \\; |f| \\le f_{max}
 
-    Before the first stamp the hand holds the path's first point; after the last it lets go.
+    Before the first stamp the hand holds the path's first point; at it the arm goes into free
+    drive (on that tick, however late the path's messages came); after the last it lets go.
     Sampled by the node when the path arrives, so the loop only indexes it.
     """
 
@@ -257,7 +258,11 @@ class _Loop:
         elif kind == "wrench":
             self.wrench[b] = (np.asarray(command[2], float), self.tick + self.config.force_ticks)
         elif kind == "hand_path":
-            self.hand[b] = command[2]
+            path = self.hand[b] = command[2]
+            if path is not None and self.tick > path.first:
+                self.ctrl[b].free()
+                self.node.get_logger().warn(
+                    f"teacher path of arm {b} arrived {(self.tick - path.first) * self.dt:.3f} s after its start")
         return True
 
     def _hand_force(self, b: int, target: np.ndarray, target_velocity: np.ndarray) -> np.ndarray:
@@ -297,6 +302,8 @@ class _Loop:
                     w.apply_flange_force(b, force)
                 path = self.hand[b]
                 if path is not None:
+                    if k == path.first:  # the hand takes the arm: free drive from the path's first tick
+                        self.ctrl[b].free()
                     target = path.target(k)
                     if target is None:
                         self.hand[b] = None

@@ -9,7 +9,8 @@ Per arm, in namespace ``<ns>`` (default ``/left/wam`` and ``/right/wam``):
                     world frame with sim-time stamps; every control tick the physics pulls the
                     flange toward the path at that tick's sim time with a hand's spring-damper
                     (teacher_stiffness, teacher_damping), holding the first point before the
-                    path starts and letting go after its last stamp; an empty path lets go
+                    path starts, putting the arm in free drive at its first stamp and letting go
+                    after its last; an empty path lets go
   teacher_wrench    geometry_msgs/WrenchStamped  world-frame force on the flange (an external push),
                     applied for teacher_force_timeout s of sim time after each message
   go_home (std_srvs/Trigger), hold_joint_pos (std_srvs/SetBool, false = free drive),

@@ -10,7 +10,7 @@ Sequence (each wait bounded, failure = error log and exit code 1):
     ``settle_time`` at its end point. The bridge's physics pulls each flange toward the path at
     every tick's sim time with a hand's spring-damper, so the demonstration is a function of
     sim time alone, however busy the machine;
- 4. put the arms in free drive itself (``hold_joint_pos`` false): the hands hold them;
+ 4. at the path's first tick the bridge puts the arms in free drive: the hands hold them;
  5. when sim time has passed the path: ``hold_joint_pos`` true when hold_at_end (default), log
     the flange-to-path error and exit 0.
 """
@@ -208,10 +208,10 @@ class VirtualTeacherNode(Node):
             # then put the same targets on the same ticks from their start.
             t0 = math.ceil((self._sim_now() + self.lead) * self.path_rate) / self.path_rate
             end = t0 + self.path.duration + self.settle
-            # The hands take hold of the flanges (at the path start) before the arms are let go.
+            # The hands take hold of the flanges at the path start; the bridge lets the arms go
+            # (free drive) at the path's first tick, so no service latency enters the demonstration.
             for b, publisher in enumerate(self.pub_path):
                 publisher.publish(self.path_message(b, t0))
-            self._set_hold(False)
             self.get_logger().info(
                 f"free drive: guiding both hands for {self.path.duration:g} s from sim time {t0:.3f} s"
             )

@@ -172,6 +172,9 @@ class RolloutWorker:
         self._ctx = mp.get_context("spawn")
         self._proc = None
         self._conn = None
+        # Started now, not by the first batch: its start-up (imports, a physics world) takes
+        # seconds on a busy machine, and a caller's first request must not pay for it.
+        self._ensure()
 
     def _ensure(self) -> None:
         if self._proc is None or not self._proc.is_alive():
