@@ -21,7 +21,7 @@ for pkg in ("wam_dmp_node", "wam_sim_bridge"):
     if str(ROOT / "src" / pkg) not in sys.path:
         sys.path.append(str(ROOT / "src" / pkg))
 
-from wam_dmp_node.core import kinematics as kin  # noqa: E402
+from wam_cell_description import kinematics as kin  # noqa: E402
 from wam_sim_bridge.core.rollouts import ArmCommand, RolloutEngine  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"

@@ -9,7 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wam_learning_msgs</exec_depend>
-  <exec_depend>wam_dmp_node</exec_depend>
+  <exec_depend>wam_cell_description</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -7,16 +7,16 @@ from scipy.optimize import minimize
 from wam_dmp_node.core.coordination import (
     ExplorationSchedule,
     init_coordination,
-    latent_forcing,
     latent_weights,
     project,
     projection_matrix,
-    projection_matrix_pinv_form,
     reestimate,
 )
 from wam_dmp_node.core.demonstration import Demonstration, min_jerk_demonstration
 from wam_dmp_node.core.dmp import DmpConfig, fit_dmp
 from wam_dmp_node.core.policy import reps_weights
+
+from coordination_reference import latent_forcing, projection_matrix_pinv_form
 
 
 def orthonormal(rng, d, r):

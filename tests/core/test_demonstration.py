@@ -5,11 +5,9 @@ import pytest
 
 from wam_dmp_node.core.demonstration import (
     Demonstration,
-    filter_accelerations,
     from_positions,
     min_jerk_demonstration,
     resample,
-    subsample,
 )
 
 
@@ -88,34 +86,6 @@ def test_resample_to_fixed_dt():
     np.testing.assert_allclose(out.accelerations, rydd, atol=1e-4)
     with pytest.raises(ValueError):
         resample(demo, 0.0)
-
-
-def test_subsample_keeps_every_step_th_sample():
-    demo = min_jerk_demonstration(np.zeros(3), np.ones(3), duration=1.0, dt=0.01)
-    sub = subsample(demo, 3)
-    assert sub.num_steps == 34
-    np.testing.assert_array_equal(sub.t, demo.t[::3])
-    np.testing.assert_array_equal(sub.accelerations, demo.accelerations[::3])
-    with pytest.raises(ValueError):
-        subsample(demo, 0)
-    with pytest.raises(ValueError):
-        subsample(demo, 1.5)
-
-
-def test_acceleration_filter_equation():
-    rng = np.random.default_rng(2)
-    t = 0.01 * np.arange(20)
-    a = rng.normal(size=(20, 2))
-    demo = Demonstration(t, np.zeros((20, 2)), np.zeros((20, 2)), a, ("a", "b"))
-    out = filter_accelerations(demo, gain=0.8)
-    np.testing.assert_allclose(out.accelerations[0], a[0])
-    for i in range(1, 20):
-        np.testing.assert_allclose(out.accelerations[i], 0.8 * a[i] + 0.2 * a[i - 1])
-    # A constant signal passes unchanged; the alternating one is attenuated.
-    alt = Demonstration(t, np.zeros((20, 1)), np.zeros((20, 1)), (-1.0) ** np.arange(20)[:, None], ("a",))
-    assert np.abs(filter_accelerations(alt).accelerations[1:]).max() == pytest.approx(0.6)
-    with pytest.raises(ValueError):
-        filter_accelerations(demo, gain=1.5)
 
 
 @pytest.mark.parametrize("bad", ["non_monotonic", "nan", "shape", "names"])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from wam_dmp_node.core import kinematics as kin
+from wam_cell_description import kinematics as kin
 from wam_dmp_node.core import symmetry as sym
 from wam_dmp_node.core.symmetry_plot import plot_symmetry
 

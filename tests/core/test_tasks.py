@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from wam_dmp_node.core.dmp import Rollouts
-from wam_dmp_node.core.kinematics import Cell, forward_kinematics
+from wam_cell_description.kinematics import Cell, forward_kinematics
 from wam_dmp_node.core.tasks import TASKS, get_task, load_config
 
 

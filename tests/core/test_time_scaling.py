@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from wam_dmp_node.core import kinematics as kin
+from wam_cell_description import kinematics as kin
 from wam_dmp_node.core.demo_sources import time_scaled
 from wam_dmp_node.core.demonstration import Demonstration
-from wam_dmp_node.core.trajectory_validation import time_scale_needed
+from wam_cell_description.trajectory_validation import time_scale_needed
 
 
 def _min_jerk(amplitude: np.ndarray, duration: float, dt: float = 0.002):

@@ -104,7 +104,7 @@ def test_trajectory_mode_reproduces_the_demo(processes, ros_node, tmp_path):
             assert np.allclose(points[0].positions, measured['left'])
             assert np.allclose(points[0].velocities, 0.0) and times[0] == 0.0
             # The move takes start_move_duration, or longer where half the velocity limits need it.
-            from wam_dmp_node.core.kinematics import VELOCITY_LIMITS
+            from wam_cell_description.kinematics import VELOCITY_LIMITS
             shift = max(0.5, 1.5 * float(np.max(0.2 / (0.5 * VELOCITY_LIMITS))))
             points, times = points[1:], times[1:]
         demo_times = times - shift

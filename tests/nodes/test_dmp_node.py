@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from ros_harness import wait_answering, wait_until
-from wam_dmp_node.conversions import parameters_to_msg, rollout_to_msg, trajectory_arrays
+from wam_cell_description.ros.conversions import trajectory_arrays
+from wam_dmp_node.conversions import parameters_to_msg, rollout_to_msg
 from wam_dmp_node.core.demonstration import min_jerk_demonstration
 from wam_dmp_node.core.dmp import DmpConfig, fit_dmp
 from wam_dmp_node.core.parameters import parameters_of

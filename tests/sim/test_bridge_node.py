@@ -16,7 +16,7 @@ from wam_learning_msgs.msg import BimanualTrajectory  # noqa: E402
 from wam_learning_msgs.srv import ExecuteRollouts  # noqa: E402
 
 from ros_harness import ProcessGroup, wait_until  # noqa: E402
-from wam_dmp_node.core import kinematics as kin  # noqa: E402
+from wam_cell_description import kinematics as kin  # noqa: E402
 
 NAMES = list(kin.JOINT_NAMES)
 

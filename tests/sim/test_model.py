@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
-from wam_dmp_node.core import kinematics as kin
-from wam_dmp_node.core.trajectory_validation import ValidTrajectory
-from wam_sim_bridge.core.controller import ArmController, interpolate, min_jerk_move
+from wam_cell_description import kinematics as kin
+from wam_cell_description.trajectory_validation import ValidTrajectory
+from wam_cell_description.motion import min_jerk_move
+from wam_sim_bridge.core.controller import ArmController, interpolate
 from wam_sim_bridge.core.rollouts import ArmCommand, RolloutEngine
-from wam_sim_bridge.core.urdf import physical_inertia, wam_urdf
+from wam_cell_description.urdf import physical_inertia, wam_urdf
 from wam_sim_bridge.core.world import CellWorld
 
 

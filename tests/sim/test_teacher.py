@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from ros_harness import wait_answering, wait_until  # noqa: E402
-from wam_dmp_node.core import kinematics as kin  # noqa: E402
+from wam_cell_description import kinematics as kin  # noqa: E402
 from wam_dmp_node.core.demo_sources import demonstration_from_samples  # noqa: E402
 from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters  # noqa: E402
 from wam_dmp_node.core.mcap_io import read_messages  # noqa: E402

@@ -3,11 +3,20 @@
 import numpy as np
 import pytest
 
-from wam_dmp_node.core import kinematics as kin
-from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, rejection_reason, validate_trajectory
+from wam_cell_description import kinematics as kin
+from wam_cell_description.trajectory_validation import TrajectoryRejected, validate_trajectory
 
 Q0 = np.array([1.0, 0.6, 0.0, 1.6, 0.0, 0.3, 0.0])
 NAMES = list(kin.JOINT_NAMES)
+
+
+def rejection_reason(*args, **kwargs) -> str:
+    """The reason validate_trajectory rejects the command, or "" when it is valid."""
+    try:
+        validate_trajectory(*args, **kwargs)
+    except TrajectoryRejected as exc:
+        return str(exc)
+    return ""
 
 
 def _cmd(**over):

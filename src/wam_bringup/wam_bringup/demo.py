@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from wam_cell_description import driver_interface as driver
 
 TEACHER = {  # the symmetric_via_points demonstration's left-hand lift, played by a person's hands
     'left_start': [0.246, 0.55, -0.05], 'left_end': [0.211, 0.579, 0.413], 'arc_height': 0.03,
@@ -63,10 +64,10 @@ class DemoClient:
         self.node.create_subscription(EpisodeResult, '/learner/episode_result',
                                       lambda msg: self.results.__setitem__(msg.episode_id, msg), latched)
         self.guiding = False
-        self.node.create_subscription(Path, '/left/wam/teacher_path',
+        self.node.create_subscription(Path, driver.topic('left', driver.TEACHER_PATH),
                                       lambda _msg: setattr(self, 'guiding', True), 10)
         for arm in self.states:
-            self.node.create_subscription(JointState, f'/{arm}/wam/joint_states',
+            self.node.create_subscription(JointState, driver.topic(arm, driver.JOINT_STATES),
                                           lambda _msg, arm=arm: self.states.__setitem__(arm, self.states[arm] + 1), 10)
         self.clients = {
             'record': self.node.create_client(StartRecording, '/recorder/start'),
@@ -124,9 +125,9 @@ class DemoClient:
 
 def flange_paths(demo_file: Path) -> tuple[np.ndarray, np.ndarray]:
     from wam_dmp_node.core.demo_sources import load_mcap_demonstrations
-    from wam_dmp_node.core.kinematics import Cell, flange_positions
+    from wam_cell_description.kinematics import Cell, flange_positions
 
-    demos = load_mcap_demonstrations(demo_file, {a: f'/{a}/wam/joint_states' for a in ('left', 'right')}, 0.01)
+    demos = load_mcap_demonstrations(demo_file, driver.topics(driver.JOINT_STATES), 0.01)
     cell = Cell()
     return tuple(flange_positions(demos[a].positions, base=cell.base(a)) for a in ('left', 'right'))
 
@@ -194,7 +195,7 @@ def run(out: Path) -> int:
 
         fits = {}
         for arm in ('left', 'right'):
-            fit = client.call('fit', mcap_file=str(demo_file), topic=f'/{arm}/wam/joint_states',
+            fit = client.call('fit', mcap_file=str(demo_file), topic=driver.topic(arm, driver.JOINT_STATES),
                               dt=TEACHER['duration'] / SAMPLES)
             if not fit.success:
                 raise RuntimeError(f'fit of the {arm} arm failed: {fit.message}')

@@ -20,15 +20,17 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from wam_dmp_node.conversions import duration_seconds, trajectory_arrays, trajectory_to_msg
 from wam_dmp_node.core.dmp import Rollouts
-from wam_dmp_node.core.kinematics import JOINT_NAMES, VELOCITY_LIMITS
-from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
+from wam_cell_description.kinematics import JOINT_NAMES, VELOCITY_LIMITS
+from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
+from wam_cell_description.motion import sampled_min_jerk_move
+from wam_cell_description.ros.conversions import (joint_state_arrays, sampled_trajectory_msg, stamp_seconds,
+                                                  trajectory_arrays, trajectory_duration)
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
+from wam_cell_description.kinematics import ARMS
 
 Trajectories = Mapping[str, Rollouts]
-ARMS = ('left', 'right')
 DISCOVERY_TIMEOUT = 10.0  # s, for a new subscription to match the driver's publisher
 ARRIVAL_TIMEOUT = 3.0  # s after a move to the start pose has ended, for the arm to get there
 
@@ -64,7 +66,7 @@ def _rollout_msgs(trajectories: Trajectories, dt: float) -> list[BimanualTraject
     for i in range(k):
         pair = BimanualTrajectory()
         for arm, rollouts in trajectories.items():
-            setattr(pair, arm, trajectory_to_msg(JOINT_NAMES, dt, rollouts.positions[i], rollouts.velocities[i]))
+            setattr(pair, arm, sampled_trajectory_msg(JOINT_NAMES, dt, rollouts.positions[i], rollouts.velocities[i]))
         batch.append(pair)
     return batch
 
@@ -155,14 +157,13 @@ class RobotBackend:
 
     def _on_state(self, arm: str, msg: JointState) -> None:
         try:
-            order = [list(msg.name).index(n) for n in self.joint_names[arm]]
+            q, qd = joint_state_arrays(msg, self.joint_names[arm])
         except ValueError:
             return  # not this arm's joints (a combined joint_states topic carries both arms)
-        q = np.asarray(msg.position, dtype=float)[order]
-        qd = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == len(msg.name) else np.zeros(7)
+        qd = np.zeros(7) if qd is None else qd
         now = time.monotonic()
         # The driver's stamp says when the state was measured; delivery latency would skew the reward.
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp = stamp_seconds(msg.header.stamp)
         with self._lock:
             self._latest[arm] = (now, q, qd)
             if self._recording is not None and arm in self._recording:
@@ -203,14 +204,10 @@ class RobotBackend:
             speed = VELOCITY_LIMITS * self.start_speed_fraction
             duration = max(duration, float(np.max(np.abs(start - current) / speed)), 0.5)
             moves[arm] = (current, start)
-        steps = max(int(np.ceil(duration / self.dt)), 2)
-        s = np.linspace(0.0, 1.0, steps + 1)
-        blend = 10 * s**3 - 15 * s**4 + 6 * s**5  # min-jerk profile: zero velocity at both ends
         commands = {}
         for arm, (current, start) in moves.items():
-            q = current + blend[:, None] * (start - current)
-            qd = np.gradient(q, duration / steps, axis=0)
-            commands[arm] = trajectory_to_msg(self.joint_names[arm], duration / steps, q, qd)
+            q, qd = sampled_min_jerk_move(current, start, duration, self.dt)
+            commands[arm] = sampled_trajectory_msg(self.joint_names[arm], duration / (len(q) - 1), q, qd)
             try:
                 self._validate(arm, commands[arm], current)
             except TrajectoryRejected as error:
@@ -269,7 +266,7 @@ class RobotBackend:
         grid = self.dt * np.arange(nt)
         out = {arm: (np.empty((k, nt, 7)), np.empty((k, nt, 7))) for arm in trajectories}
         for i in range(k):
-            commands = {arm: trajectory_to_msg(self.joint_names[arm], self.dt, r.positions[i], r.velocities[i])
+            commands = {arm: sampled_trajectory_msg(self.joint_names[arm], self.dt, r.positions[i], r.velocities[i])
                         for arm, r in trajectories.items()}
             try:
                 for arm, msg in commands.items():
@@ -286,7 +283,7 @@ class RobotBackend:
                     out[arm][0][i], out[arm][1][i] = r.positions[i], r.velocities[i]
                 continue
             self._move_to_start({arm: r.positions[i, 0] for arm, r in trajectories.items()})
-            duration = duration_seconds(next(iter(commands.values())).points[-1].time_from_start)
+            duration = trajectory_duration(next(iter(commands.values())))
             recording = self._send_and_record(commands, duration)
             for arm, rec in recording.items():
                 if len(rec.stamps) < 2:

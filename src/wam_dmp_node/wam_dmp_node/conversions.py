@@ -1,23 +1,18 @@
-"""Messages to core types and back: the only place where both worlds meet."""
+"""Learning messages to core types and back: the only place where both worlds meet.
+
+The driver-interface messages (JointState, JointTrajectory, Path) convert in
+wam_cell_description.ros.conversions.
+"""
 from __future__ import annotations
 
 import numpy as np
-from builtin_interfaces.msg import Duration
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
+from wam_cell_description.ros.conversions import sampled_trajectory_msg, trajectory_arrays
 
 from wam_dmp_node.core.demonstration import Demonstration, from_positions
 from wam_dmp_node.core.dmp import DmpConfig, Rollouts
 from wam_dmp_node.core.parameters import DmpParameterSet
 from wam_learning_msgs.msg import DmpParameters
-
-
-def duration_msg(seconds: float) -> Duration:
-    nanoseconds = int(round(seconds * 1e9))
-    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
-
-
-def duration_seconds(duration: Duration) -> float:
-    return duration.sec + duration.nanosec * 1e-9
 
 
 def parameters_from_msg(msg: DmpParameters) -> DmpParameterSet:
@@ -41,6 +36,7 @@ def parameters_from_msg(msg: DmpParameters) -> DmpParameterSet:
 
 
 def parameters_to_msg(params: DmpParameterSet) -> DmpParameters:
+    """DmpParameterSet -> DmpParameters."""
     msg = DmpParameters()
     msg.joint_names = list(params.joint_names)
     msg.num_basis = params.config.num_basis
@@ -60,46 +56,10 @@ def parameters_to_msg(params: DmpParameterSet) -> DmpParameters:
     return msg
 
 
-def trajectory_to_msg(joint_names, dt: float, positions: np.ndarray, velocities: np.ndarray | None = None,
-                      accelerations: np.ndarray | None = None, start_time: float = 0.0) -> JointTrajectory:
-    """(Nt, d) arrays sampled every dt -> JointTrajectory with time_from_start = start_time + i·dt."""
-    msg = JointTrajectory()
-    msg.joint_names = list(joint_names)
-    for i in range(positions.shape[0]):
-        point = JointTrajectoryPoint()
-        point.positions = positions[i].tolist()
-        if velocities is not None:
-            point.velocities = velocities[i].tolist()
-        if accelerations is not None:
-            point.accelerations = accelerations[i].tolist()
-        point.time_from_start = duration_msg(start_time + i * dt)
-        msg.points.append(point)
-    return msg
-
-
 def rollout_to_msg(joint_names, dt: float, rollouts: Rollouts, index: int = 0) -> JointTrajectory:
-    return trajectory_to_msg(joint_names, dt, rollouts.positions[index], rollouts.velocities[index],
-                             rollouts.accelerations[index])
-
-
-def trajectory_arrays(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """JointTrajectory -> (t, positions, velocities or None, accelerations or None); ValueError if ragged."""
-    d = len(msg.joint_names)
-    if d == 0:
-        raise ValueError('trajectory has no joint names')
-    if not msg.points:
-        raise ValueError('trajectory has no points')
-    t = np.array([duration_seconds(p.time_from_start) for p in msg.points])
-    arrays = {}
-    for field in ('positions', 'velocities', 'accelerations'):
-        lengths = {len(getattr(p, field)) for p in msg.points}
-        if lengths == {0} and field != 'positions':
-            arrays[field] = None
-            continue
-        if lengths != {d}:
-            raise ValueError(f'every point needs {d} {field}, got lengths {sorted(lengths)}')
-        arrays[field] = np.array([getattr(p, field) for p in msg.points], dtype=float)
-    return t, arrays['positions'], arrays['velocities'], arrays['accelerations']
+    """One rollout of a batch as a JointTrajectory sampled every dt."""
+    return sampled_trajectory_msg(joint_names, dt, rollouts.positions[index], rollouts.velocities[index],
+                                  rollouts.accelerations[index])
 
 
 def demonstration_from_trajectory(msg: JointTrajectory) -> Demonstration:

@@ -14,9 +14,9 @@ from wam_dmp_node.conversions import (demonstration_from_trajectory, parameters_
 from wam_dmp_node.core.demo_sources import demonstration_from_samples
 from wam_dmp_node.core.demonstration import Demonstration, resample
 from wam_dmp_node.core.mcap_io import load_joint_state_demo
-from wam_dmp_node.core.trajectory_validation import time_scale_needed
+from wam_cell_description.trajectory_validation import time_scale_needed
 from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters
-from wam_dmp_node.node_main import run_node
+from wam_cell_description.ros.node_main import run_node
 from wam_learning_msgs.srv import FitDemonstration, GenerateTrajectory
 
 

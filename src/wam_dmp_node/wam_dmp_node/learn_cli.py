@@ -25,15 +25,12 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Sequence, TextIO  # noqa: E402
 
-import numpy as np  # noqa: E402
-from scipy.interpolate import CubicSpline  # noqa: E402
+from wam_cell_description import driver_interface as driver  # noqa: E402
 
 from .core.curves import plot_learning_curves, write_csv  # noqa: E402
-from .core.demonstration import Demonstration, from_positions  # noqa: E402
+from .core.demo_sources import load_demonstrations  # noqa: E402
 from .core.episode import ALGORITHMS, REDUCTIONS, Episode, EpisodeConfig, UpdateRecord, load_checkpoint  # noqa: E402
 from .core.tasks import TASKS, get_task  # noqa: E402
-
-DEMO_TOPIC = "/{arm}/wam/joint_states"
 
 
 class ProgressBar:
@@ -53,24 +50,6 @@ class ProgressBar:
         if record.update >= self.total:
             self.stream.write("\n")
         self.stream.flush()
-
-
-def load_mcap_demonstrations(path: str | Path, arms: Sequence[str], dt: float) -> dict[str, Demonstration]:
-    """Per-arm demonstrations from a recording's joint_states topics on one common grid of step dt."""
-    from .core.mcap_io import load_joint_state_demo
-
-    raw = {arm: load_joint_state_demo(path, DEMO_TOPIC.format(arm=arm)) for arm in arms}
-    for arm, (t, *_rest) in raw.items():
-        if t.size < 6:
-            raise ValueError(f"{path}: {DEMO_TOPIC.format(arm=arm)} has only {t.size} samples")
-    # Each arm's times start at its first sample; the grid spans what both arms recorded.
-    end = min(float(t[-1]) for t, *_r in raw.values())
-    grid = dt * np.arange(int(np.floor(end / dt + 1e-9)) + 1)
-    demos = {}
-    for arm, (t, positions, _vel, _eff, names) in raw.items():
-        _, keep = np.unique(t, return_index=True)
-        demos[arm] = from_positions(grid, CubicSpline(t[keep], positions[keep], axis=0)(grid), names)
-    return demos
 
 
 def _slug(method: str) -> str:
@@ -126,7 +105,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             task_params = {"learners": args.learners} if args.learners else {}
             task = get_task(args.task, **task_params)
-            demos = load_mcap_demonstrations(args.demo, task.arms, args.demo_dt) if args.demo else None
+            topics = {arm: driver.topic(arm, driver.JOINT_STATES) for arm in task.arms}
+            demos = load_demonstrations(args.demo, topics, args.demo_dt) if args.demo else None
             episodes = []
             for algorithm, reduction in itertools.product(args.algorithm, args.reduction):
                 config = EpisodeConfig(

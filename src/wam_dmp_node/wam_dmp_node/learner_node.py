@@ -27,16 +27,17 @@ from wam_dmp_node.core.demo_sources import load_demonstrations, time_scaled
 from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.episode_files import (EpisodeFolder, learned_parameters, new_episode_id,
                                              resume)
-from wam_dmp_node.core.kinematics import JOINT_NAMES
-from wam_dmp_node.core.trajectory_validation import DEFAULT_LIMIT_MARGIN
+from wam_cell_description.kinematics import JOINT_NAMES
+from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN
 from wam_dmp_node.core.tasks import get_task
-from wam_dmp_node.node_main import run_node
+from wam_cell_description.ros.node_main import run_node
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import ARMS
 
 BACKENDS = ('kinematic', 'sim', 'robot')
 SHUTDOWN_WAIT = 10.0  # s for a running episode to stop and write its files when the node shuts down
-ARMS = ('left', 'right')
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -62,10 +63,10 @@ class LearnerNode(Node):
         self.execute_timeout = p('execute_timeout', 60.0,
                                  'seconds to wait for one batch (sim) before the episode fails')
         self.joint_state_topics = dict(zip(ARMS, p(
-            'joint_state_topics', ['/left/wam/joint_states', '/right/wam/joint_states'],
+            'joint_state_topics', list(driver.topics(driver.JOINT_STATES).values()),
             'JointState topic per arm (left, right): robot backend and MCAP demonstrations')))
         self.trajectory_topics = dict(zip(ARMS, p(
-            'trajectory_topics', ['/left/wam/joint_trajectory', '/right/wam/joint_trajectory'],
+            'trajectory_topics', list(driver.topics(driver.JOINT_TRAJECTORY).values()),
             'JointTrajectory command topic per arm (left, right): robot backend')))
         self.joint_names = {arm: p(f'joint_names_{arm}', list(JOINT_NAMES),
                                    f'the driver\'s names of the {arm} arm\'s joints, in order wam_j1..wam_j7')

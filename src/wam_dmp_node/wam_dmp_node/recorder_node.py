@@ -27,10 +27,11 @@ from std_srvs.srv import Trigger
 from wam_learning_msgs.srv import StartRecording
 
 from wam_dmp_node.core.mcap_io import McapRecordingWriter, canonical_type_name
-from wam_dmp_node.node_main import run_node
+from wam_cell_description.ros.node_main import run_node
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import ARMS
 
-DEFAULT_TOPICS = ['/left/wam/joint_states', '/left/wam/pose',
-                  '/right/wam/joint_states', '/right/wam/pose']
+DEFAULT_TOPICS = [driver.topic(arm, name) for arm in ARMS for name in (driver.JOINT_STATES, driver.POSE)]
 
 
 def message_class(type_name: str) -> Any:

@@ -20,21 +20,22 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
-from builtin_interfaces.msg import Duration as DurationMsg
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
-from wam_dmp_node.core.kinematics import VELOCITY_LIMITS
-from wam_dmp_node.core.trajectory_validation import (DEFAULT_LIMIT_MARGIN, measured_start, slowest,
+from wam_cell_description.kinematics import VELOCITY_LIMITS
+from wam_cell_description.trajectory_validation import (DEFAULT_LIMIT_MARGIN, measured_start, slowest,
                                                      time_scale_needed)
 from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info, read_messages
-from wam_dmp_node.node_main import run_node
+from wam_cell_description.ros.conversions import joint_state_arrays, trajectory_duration, trajectory_msg
+from wam_cell_description.ros.node_main import run_node
 from wam_dmp_node.recorder_node import message_class
+from wam_cell_description import driver_interface as driver
 
 MODES = ('topics', 'trajectory')
 START_MOVE_SPEED = 0.5  # fraction of the WAM velocity limits for the move to the demonstration's start
@@ -63,11 +64,6 @@ def subsample_indices(t: np.ndarray, dt: float) -> np.ndarray:
         else:
             keep.append(t.size - 1)
     return np.asarray(keep)
-
-
-def _duration_msg(seconds: float) -> DurationMsg:
-    ns = int(round(seconds * 1e9))
-    return DurationMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class ReplayNode(Node):
@@ -250,7 +246,7 @@ class ReplayNode(Node):
         self._command_publishers = {}
         self._measured: Dict[str, Optional[np.ndarray]] = {}
         for arm in self.arms:
-            topic = f'/{arm}/wam/joint_states'
+            topic = driver.topic(arm, driver.JOINT_STATES)
             if topic not in self.info.channels:
                 raise ValueError(f'{self.file} has no {topic}')
             t, q, qd, _, names = load_joint_state_demo(self.file, topic)
@@ -262,7 +258,7 @@ class ReplayNode(Node):
             idx = subsample_indices(t, self.trajectory_dt * self.rate)
             self._demos[arm] = (t[idx] / self.rate, q[idx], qd[idx] * self.rate, names)
             self._command_publishers[arm] = self.create_publisher(
-                JointTrajectory, self._out(f'/{arm}/wam/joint_trajectory'), 10)
+                JointTrajectory, self._out(driver.topic(arm, driver.JOINT_TRAJECTORY)), 10)
             self._measured[arm] = None
             self.create_subscription(JointState, topic, self._state_callback(arm, names), 10)
         self._scale_to_limits()
@@ -282,29 +278,25 @@ class ReplayNode(Node):
 
     def _state_callback(self, arm: str, names: List[str]):
         def on_state(msg: JointState) -> None:
-            if sorted(msg.name) == sorted(names) and len(msg.position) == len(msg.name):
-                order = [list(msg.name).index(n) for n in names]
-                self._measured[arm] = np.asarray(msg.position, dtype=float)[order]
+            if sorted(msg.name) == sorted(names):
+                try:
+                    self._measured[arm] = joint_state_arrays(msg, names)[0]
+                except ValueError:
+                    return
         return on_state
 
     def trajectory_for(self, arm: str, measured: Optional[np.ndarray]) -> JointTrajectory:
         """The command reproducing ``arm``'s demonstration, from ``measured`` if given."""
         t, q, qd, names = self._demos[arm]
-        shift = 0.0
-        points = []
         if measured is not None and np.max(np.abs(measured - q[0])) > 1e-3:
             # Long enough that the cubic move (peak speed 1.5 x mean) stays at half the limits.
             needed = 1.5 * float(np.max(np.abs(q[0] - measured) / (START_MOVE_SPEED * VELOCITY_LIMITS)))
             shift = max(self.start_move_duration, needed)
-            points.append(JointTrajectoryPoint(
-                positions=measured_start(measured).tolist(), velocities=[0.0] * len(names),
-                time_from_start=_duration_msg(0.0)))
-        for k in range(t.size):
-            points.append(JointTrajectoryPoint(
-                positions=q[k].tolist(), velocities=qd[k].tolist(),
-                time_from_start=_duration_msg(shift + t[k])))
+            t = np.concatenate([[0.0], shift + t])
+            q = np.vstack([measured_start(measured), q])
+            qd = np.vstack([np.zeros(len(names)), qd])
         # A zero header stamp means "start on receipt" (joint_trajectory_controller).
-        return JointTrajectory(joint_names=list(names), points=points)
+        return trajectory_msg(names, t, q, qd)
 
     def _play_trajectories(self) -> None:
         self._await_subscribers(list(self._command_publishers.values()))
@@ -320,8 +312,7 @@ class ReplayNode(Node):
                     self.get_logger().warning(f'no {arm} joint state; sending the demonstration '
                                               'without a move to start')
                 msg = self.trajectory_for(arm, measured)
-                end = msg.points[-1].time_from_start
-                longest = max(longest, end.sec + end.nanosec * 1e-9)
+                longest = max(longest, trajectory_duration(msg))
                 pub.publish(msg)
             self.get_logger().info(f'sent the demonstration to {", ".join(self._command_publishers)} '
                                    f'({longest:.2f} s)')

@@ -34,11 +34,13 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.time import Time as RosTime
 from rosgraph_msgs.msg import Clock
 from scipy.interpolate import CubicSpline
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
+
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.ros.conversions import fill_joint_state, fill_pose, stamp_msg
 
 from .core.controller import ArmController
 from .core.world import CellWorld
@@ -222,9 +224,9 @@ class _Loop:
 
     def _make_messages(self, state_qos, latest_qos) -> None:
         node, topics = self.node, self.config.topics
-        self.pub_js = [node.create_publisher(JointState, t, state_qos) for t in topics["joint_states"]]
-        self.pub_pose = [node.create_publisher(PoseStamped, t, state_qos) for t in topics["pose"]]
-        self.pub_done = [node.create_publisher(Bool, t, state_qos) for t in topics["move_is_done"]]
+        self.pub_js = [node.create_publisher(JointState, t, state_qos) for t in topics[driver.JOINT_STATES]]
+        self.pub_pose = [node.create_publisher(PoseStamped, t, state_qos) for t in topics[driver.POSE]]
+        self.pub_done = [node.create_publisher(Bool, t, state_qos) for t in topics[driver.MOVE_IS_DONE]]
         self.pub_clock = (node.create_publisher(Clock, self.config.clock_topic, latest_qos)
                           if self.config.clock_topic else None)
         # One message per arm and topic, refilled every tick: publish() has copied it into the
@@ -319,7 +321,7 @@ class _Loop:
             self._publish(q, qd, tau, poses, stamp_s, k % cfg.status_every == 0)
             self.tick = k + 1
             if self.pub_clock is not None and self.tick % cfg.clock_every == 0:
-                self.clock_msg.clock = RosTime(nanoseconds=round(self.tick * dt * 1e9)).to_msg()
+                self.clock_msg.clock = stamp_msg(self.tick * dt)
                 self.pub_clock.publish(self.clock_msg)
             deadline = anchor_wall + (self.tick - anchor_tick) * dt
             delay = deadline - time.monotonic()
@@ -329,15 +331,11 @@ class _Loop:
                 anchor_wall, anchor_tick = time.monotonic(), self.tick
 
     def _publish(self, q, qd, tau, poses, stamp_s: float, status: bool) -> None:
-        stamp = RosTime(nanoseconds=round(stamp_s * 1e9)).to_msg()
+        stamp = stamp_msg(stamp_s)
         for b, (js, ps) in enumerate(zip(self.js_msgs, self.pose_msgs)):
-            js.header.stamp = stamp
-            js.position, js.velocity, js.effort = q[b].tolist(), qd[b].tolist(), tau[b].tolist()
+            fill_joint_state(js, stamp, q[b], qd[b], tau[b])
             self.pub_js[b].publish(js)
-            ps.header.stamp = js.header.stamp
-            pos, quat = poses[b]
-            p, o = ps.pose.position, ps.pose.orientation
-            (p.x, p.y, p.z), (o.x, o.y, o.z, o.w) = pos.tolist(), quat.tolist()
+            fill_pose(ps, stamp, *poses[b])
             self.pub_pose[b].publish(ps)
             if status:
                 self.done_msg.data = self.ctrl[b].move_is_done

@@ -37,27 +37,29 @@ import threading
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.time import Time
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-from wam_dmp_node.core import kinematics as kin
-from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, validate_trajectory
-from wam_dmp_node.node_main import run_node
+from trajectory_msgs.msg import JointTrajectory
+from wam_cell_description import kinematics as kin
+from wam_cell_description.trajectory_validation import TrajectoryRejected, validate_trajectory
+from wam_cell_description.ros.conversions import path_arrays, trajectory_fields, trajectory_msg
+from wam_cell_description.ros.node_main import run_node
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
 
-from .core.controller import build_reference, min_jerk_move
+from wam_cell_description.motion import min_jerk_move
+
+from .core.controller import build_reference
 from .core.rollouts import ArmCommand, RolloutEngine, RolloutWorker
 from .core.world import ARMS, CellWorld, default_start
 from .physics_process import HandPath, LoopConfig, PhysicsLoop
+from wam_cell_description import driver_interface as driver
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
@@ -74,31 +76,12 @@ MAX_PATH_DURATION = 120.0  # s: a hand path is sampled per tick, ~60 k ticks at 
 WORKSPACE_RADIUS = 3.0  # m around the world origin: a hand target outside is no hand
 
 
-def trajectory_fields(msg: JointTrajectory):
-    """(names, times, positions, velocities, accelerations) of a JointTrajectory as plain lists."""
-    pts = msg.points
-    return (
-        list(msg.joint_names),
-        [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in pts],
-        [list(p.positions) for p in pts],
-        [list(p.velocities) for p in pts],
-        [list(p.accelerations) for p in pts],
-    )
-
-
-def _duration(t: float) -> Duration:
-    sec = math.floor(t)
-    return Duration(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
-
-
-def path_arrays(msg: Path) -> tuple[np.ndarray, np.ndarray]:
+def checked_path(msg: Path) -> tuple[np.ndarray, np.ndarray]:
     """Sim-time stamps (N,) and positions (N, 3) of a hand path; ValueError when it is unusable."""
     n = len(msg.poses)
     if n > MAX_PATH_POSES:
         raise ValueError(f"{n} poses, at most {MAX_PATH_POSES}")
-    times = np.array([Time.from_msg(p.header.stamp).nanoseconds * 1e-9 for p in msg.poses], float)
-    points = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses], float)
-    points = points.reshape(n, 3)
+    times, points = path_arrays(msg)
     if not np.all(np.isfinite(points)):
         raise ValueError("non-finite position")
     if np.any(np.linalg.norm(points, axis=1) > WORKSPACE_RADIUS):
@@ -117,7 +100,7 @@ class SimBridgeNode(Node):
         super().__init__("sim_bridge")
         p = self._param
         self.arm_names = list(p("arms", list(ARMS), "arms in the cell, names from core.world.ARMS"))
-        namespaces = list(p("namespaces", [f"/{a}/wam" for a in self.arm_names], "driver namespace of each arm"))
+        namespaces = list(p("namespaces", [driver.namespace(a) for a in self.arm_names], "driver namespace of each arm"))
         self.rate = float(p("publish_rate", 500.0, "control and joint_states/pose publish rate (Hz)"))
         physics_rate = float(p("physics_rate", 1000.0, "physics step rate (Hz), >= publish_rate"))
         self.use_sim_clock = bool(p("use_sim_clock", True, "stamp with simulation time and publish /clock"))
@@ -176,7 +159,7 @@ class SimBridgeNode(Node):
             world_kwargs=dict(world_kwargs, gui=gui),
             initial_positions=q0,
             topics={kind: [resolve(f"{ns}/{kind}") for ns in ns_list]
-                    for kind in ("joint_states", "pose", "move_is_done")},
+                    for kind in (driver.JOINT_STATES, driver.POSE, driver.MOVE_IS_DONE)},
             clock_topic=resolve("/clock") if self.use_sim_clock else None,
             clock_every=max(1, int(round(self.rate / clock_rate))),
             status_every=max(1, int(round(self.rate / status_rate))),
@@ -209,22 +192,22 @@ class SimBridgeNode(Node):
         self._rollout_group = MutuallyExclusiveCallbackGroup()
         for b, ns in enumerate(ns_list):
             self.create_subscription(
-                JointTrajectory, f"{ns}/joint_trajectory", lambda m, b=b: self._on_trajectory(b, m), STATE_QOS,
+                JointTrajectory, f"{ns}/{driver.JOINT_TRAJECTORY}", lambda m, b=b: self._on_trajectory(b, m), STATE_QOS,
                 callback_group=cbg,
             )
             self.create_subscription(
-                WrenchStamped, f"{ns}/teacher_wrench", lambda m, b=b: self._on_wrench(b, m), LATEST_QOS,
+                WrenchStamped, f"{ns}/{driver.TEACHER_WRENCH}", lambda m, b=b: self._on_wrench(b, m), LATEST_QOS,
                 callback_group=cbg,
             )
             self.create_subscription(
-                Path, f"{ns}/teacher_path", lambda m, b=b: self._on_hand_path(b, m), PATH_QOS, callback_group=cbg,
+                Path, f"{ns}/{driver.TEACHER_PATH}", lambda m, b=b: self._on_hand_path(b, m), PATH_QOS, callback_group=cbg,
             )
-            self.create_service(Trigger, f"{ns}/go_home", lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg)
+            self.create_service(Trigger, f"{ns}/{driver.GO_HOME}", lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg)
             self.create_service(
-                SetBool, f"{ns}/hold_joint_pos", lambda rq, rs, b=b: self._hold(b, rq, rs), callback_group=cbg
+                SetBool, f"{ns}/{driver.HOLD_JOINT_POS}", lambda rq, rs, b=b: self._hold(b, rq, rs), callback_group=cbg
             )
             self.create_service(
-                SetBool, f"{ns}/gravity_comp", lambda rq, rs, b=b: self._gravity_comp_srv(b, rq, rs),
+                SetBool, f"{ns}/{driver.GRAVITY_COMP}", lambda rq, rs, b=b: self._gravity_comp_srv(b, rq, rs),
                 callback_group=cbg,
             )
         self.pub_reject = self.create_publisher(String, "/sim_bridge/rejections", REJECTION_QOS)
@@ -285,7 +268,7 @@ class SimBridgeNode(Node):
 
     def _on_hand_path(self, b: int, msg: Path) -> None:
         try:
-            times, points = path_arrays(msg)
+            times, points = checked_path(msg)
             self._loop.send("hand_path", b, HandPath(times, points, self.dt) if len(times) else None)
         except ValueError as exc:
             self.get_logger().warn(f"{self.arm_names[b]}: teacher path dropped: {exc}")
@@ -371,16 +354,8 @@ class SimBridgeNode(Node):
             out = BimanualTrajectory()
             if res.valid:
                 for arm in self.arm_names:
-                    jt = JointTrajectory()
-                    jt.joint_names = list(kin.JOINT_NAMES)
-                    q, v = res.positions[arm], res.velocities[arm]
-                    jt.points = [
-                        JointTrajectoryPoint(
-                            positions=q[i].tolist(), velocities=v[i].tolist(), time_from_start=_duration(t)
-                        )
-                        for i, t in enumerate(res.times)
-                    ]
-                    setattr(out, arm, jt)
+                    setattr(out, arm, trajectory_msg(kin.JOINT_NAMES, res.times, res.positions[arm],
+                                                     res.velocities[arm]))
             response.measured.append(out)
             response.tracking_rms.append(float(res.tracking_rms) if res.valid else float("nan"))
             response.valid.append(bool(res.valid))

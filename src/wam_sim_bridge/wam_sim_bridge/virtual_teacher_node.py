@@ -23,7 +23,6 @@ import threading
 import time
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -31,19 +30,22 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-from wam_dmp_node.core import kinematics as kin
-from wam_dmp_node.core.trajectory_validation import measured_start
-from wam_dmp_node.node_main import run_node
+from trajectory_msgs.msg import JointTrajectory
+from wam_cell_description import kinematics as kin
+from wam_cell_description.trajectory_validation import measured_start
+from wam_cell_description.ros.conversions import joint_state_arrays, path_msg, trajectory_msg
+from wam_cell_description.ros.node_main import run_node
 
-from .core.controller import interpolate, min_jerk_move
+from wam_cell_description.motion import min_jerk_move
+
+from .core.controller import interpolate
 from .core.teacher import MirrorPath, start_configurations
-from .sim_bridge_node import PATH_QOS, STATE_QOS, _duration
+from .sim_bridge_node import PATH_QOS, STATE_QOS
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import ARMS
 
-ARMS = ("left", "right")
 ARRIVED = 2e-3  # rad and rad/s: the arms are at the path start, at rest
 
 
@@ -55,7 +57,7 @@ class VirtualTeacherNode(Node):
         # The hand path is stamped in the bridge's simulated time.
         self.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
         p = self._param
-        namespaces = list(p("namespaces", [f"/{a}/wam" for a in ARMS], "driver namespaces of the left and right arm"))
+        namespaces = list(p("namespaces", [driver.namespace(a) for a in ARMS], "driver namespaces of the left and right arm"))
         cell = kin.Cell(
             l1=float(p("cell_l1", 0.985, "right base x in the left base frame (m), SPEC 3.2")),
             l2=float(p("cell_l2", 0.0, "right base y in the left base frame (m)")),
@@ -91,14 +93,14 @@ class VirtualTeacherNode(Node):
         for b, ns in enumerate(namespaces):
             ns = "/" + ns.strip("/")
             self.create_subscription(
-                JointState, f"{ns}/joint_states", lambda m, b=b: self._on_state(b, m),
+                JointState, f"{ns}/{driver.JOINT_STATES}", lambda m, b=b: self._on_state(b, m),
                 # Depth 1: the newest state (start move, path error) is enough; the recorder keeps all.
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST),
                 callback_group=cbg,
             )
-            self.pub_path.append(self.create_publisher(Path, f"{ns}/teacher_path", PATH_QOS))
-            self.pub_traj.append(self.create_publisher(JointTrajectory, f"{ns}/joint_trajectory", STATE_QOS))
-            self.hold_clients.append(self.create_client(SetBool, f"{ns}/hold_joint_pos", callback_group=cbg))
+            self.pub_path.append(self.create_publisher(Path, f"{ns}/{driver.TEACHER_PATH}", PATH_QOS))
+            self.pub_traj.append(self.create_publisher(JointTrajectory, f"{ns}/{driver.JOINT_TRAJECTORY}", STATE_QOS))
+            self.hold_clients.append(self.create_client(SetBool, f"{ns}/{driver.HOLD_JOINT_POS}", callback_group=cbg))
         self.exit_code: int | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._script, name="teacher_script", daemon=True)
@@ -114,11 +116,10 @@ class VirtualTeacherNode(Node):
 
     def _on_state(self, b: int, msg: JointState) -> None:
         try:
-            idx = [list(msg.name).index(n) for n in kin.JOINT_NAMES]
-            q = np.asarray(msg.position, float)[idx]
-        except (ValueError, IndexError):
+            q, qd = joint_state_arrays(msg, kin.JOINT_NAMES)
+        except ValueError:
             return
-        qd = np.asarray(msg.velocity, float)[idx] if len(msg.velocity) == len(msg.name) else np.zeros(7)
+        qd = np.zeros(7) if qd is None else qd
         with self._lock:
             self._q[b], self._qd[b] = q, qd
 
@@ -127,16 +128,7 @@ class VirtualTeacherNode(Node):
         n = int(np.ceil((self.path.duration + self.settle) * self.path_rate)) + 1
         t = np.arange(n) / self.path_rate
         targets = self.path.targets(t)[0][:, b]
-        msg = Path()
-        msg.header.stamp, msg.header.frame_id = Time(nanoseconds=round(t0 * 1e9)).to_msg(), "world"
-        for ti, x in zip(t, targets):
-            pose = PoseStamped()
-            pose.header.frame_id = "world"
-            pose.header.stamp = Time(nanoseconds=round((t0 + ti) * 1e9)).to_msg()
-            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(c) for c in x)
-            pose.pose.orientation.w = 1.0
-            msg.poses.append(pose)
-        return msg
+        return path_msg(t0 + t, targets, "world")
 
     # --- the script ----------------------------------------------------------------------
 
@@ -165,15 +157,7 @@ class VirtualTeacherNode(Node):
             move = min_jerk_move(q_now[b], q_goal[b], self.prepare_speed)
             t = np.linspace(0.0, move.times[-1], max(2, int(move.times[-1] / 0.02) + 1))
             q, qd, qdd = interpolate(move, t)
-            msg = JointTrajectory(joint_names=list(kin.JOINT_NAMES))
-            msg.points = [
-                JointTrajectoryPoint(
-                    positions=q[i].tolist(), velocities=qd[i].tolist(), accelerations=qdd[i].tolist(),
-                    time_from_start=_duration(float(ti)),
-                )
-                for i, ti in enumerate(t)
-            ]
-            self.pub_traj[b].publish(msg)
+            self.pub_traj[b].publish(trajectory_msg(kin.JOINT_NAMES, t, q, qd, qdd))
             longest = max(longest, float(t[-1]))
 
         def arrived() -> bool:

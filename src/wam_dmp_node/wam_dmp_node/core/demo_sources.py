@@ -11,8 +11,8 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .demonstration import Demonstration, resample
-from .kinematics import JOINT_NAMES
-from .trajectory_validation import DEFAULT_LIMIT_MARGIN, TimeScale, slowest, time_scale_needed
+from wam_cell_description.kinematics import JOINT_NAMES
+from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, TimeScale, slowest, time_scale_needed
 
 DEFAULT_DT = 0.01
 

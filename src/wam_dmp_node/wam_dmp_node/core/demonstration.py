@@ -2,7 +2,7 @@
 
 A demonstration holds, per arm, samples at times t_i of joint positions,
 velocities and accelerations. Helpers derive missing derivatives, resample,
-subsample, low-pass the accelerations and build the thesis's min-jerk demo.
+and build the thesis's min-jerk demo.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from typing import Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline, UnivariateSpline, make_interp_spline
+from wam_cell_description.motion import min_jerk
 
 # Relative tolerance on sample spacing for a demonstration to count as uniform.
 _UNIFORM_RTOL = 1e-6
@@ -158,33 +159,6 @@ def resample(demo: Demonstration, dt: float) -> Demonstration:
     return Demonstration(t_new, *channels, demo.joint_names)
 
 
-def subsample(demo: Demonstration, step: int) -> Demonstration:
-    """Keep every step-th sample (the thesis's Q(1:ss:end,:))."""
-    if int(step) != step or step < 1:
-        raise ValueError(f"step must be a positive integer, got {step}")
-    step = int(step)
-    if (demo.num_steps - 1) // step < 1:
-        raise ValueError(f"step {step} leaves fewer than 2 samples")
-    sl = slice(None, None, step)
-    return Demonstration(
-        demo.t[sl], demo.positions[sl], demo.velocities[sl], demo.accelerations[sl], demo.joint_names
-    )
-
-
-def filter_accelerations(demo: Demonstration, gain: float = 0.8) -> Demonstration:
-    """a_i ← K a_i + (1−K) a_{i−1}, K = gain (SPEC 4.1, thesis `ini_filt_param`).
-
-    As in the thesis code, a_{i−1} is the unfiltered previous sample (a
-    two-tap low-pass); a_0 is kept.
-    """
-    if not 0.0 <= gain <= 1.0:
-        raise ValueError(f"gain must be in [0, 1], got {gain}")
-    a = demo.accelerations
-    filtered = a.copy()
-    filtered[1:] = gain * a[1:] + (1.0 - gain) * a[:-1]
-    return Demonstration(demo.t, demo.positions, demo.velocities, filtered, demo.joint_names)
-
-
 def min_jerk_demonstration(
     start: Sequence[float] | np.ndarray,
     goal: Sequence[float] | np.ndarray,
@@ -214,8 +188,9 @@ def min_jerk_demonstration(
     motion_time = (num_steps - 1) * dt
     s = (t / motion_time)[:, None]
     amp = (g - y0)[None, :]
-    y = y0 + amp * (10 * s**3 - 15 * s**4 + 6 * s**5)
-    yd = amp * (30 * s**2 - 60 * s**3 + 30 * s**4) / motion_time
-    ydd = amp * (60 * s - 180 * s**2 + 120 * s**3) / motion_time**2
+    u, du, ddu = min_jerk(s)
+    y = y0 + amp * u
+    yd = amp * du / motion_time
+    ydd = amp * ddu / motion_time**2
     names = _default_joint_names(y0.size) if joint_names is None else tuple(joint_names)
     return Demonstration(t, y, yd, ydd, names)

@@ -20,8 +20,9 @@ import numpy as np
 from .curves import plot_learning_curves, write_csv
 from .dmp import Rollouts
 from .episode import Episode, load_checkpoint
-from .kinematics import JOINT_NAMES
+from wam_cell_description.kinematics import JOINT_NAMES
 from .parameters import DmpParameterSet
+from wam_cell_description import driver_interface as driver
 
 CHECKPOINT = 'checkpoint.npz'
 
@@ -122,7 +123,7 @@ def write_motion_mcap(path: Path, dt: float, commanded: Mapping[str, Rollouts],
 
     with McapRecordingWriter(path) as writer:
         for arm, rollouts in commanded.items():
-            writer.add_topic(f'/{arm}/wam/joint_trajectory', 'trajectory_msgs/msg/JointTrajectory')
+            writer.add_topic(driver.topic(arm, driver.JOINT_TRAJECTORY), 'trajectory_msgs/msg/JointTrajectory')
             writer.add_topic(f'/learned/{arm}/commanded', 'sensor_msgs/msg/JointState')
             if executed is not None and arm in executed:
                 writer.add_topic(f'/learned/{arm}/executed', 'sensor_msgs/msg/JointState')
@@ -130,7 +131,7 @@ def write_motion_mcap(path: Path, dt: float, commanded: Mapping[str, Rollouts],
             q, qd = rollouts.positions[0], rollouts.velocities[0]
             points = [{'positions': q[i].tolist(), 'velocities': qd[i].tolist(), 'accelerations': [],
                        'effort': [], 'time_from_start': _duration(i * dt)} for i in range(q.shape[0])]
-            writer.write_message(f'/{arm}/wam/joint_trajectory', {
+            writer.write_message(driver.topic(arm, driver.JOINT_TRAJECTORY), {
                 'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''},
                 'joint_names': list(JOINT_NAMES), 'points': points}, log_time_ns=1)
             _write_states(writer, f'/learned/{arm}/commanded', dt, q, qd)

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from . import kinematics as kin
+from wam_cell_description import kinematics as kin
+from wam_cell_description.geometry import reflect
 
 KINDS: tuple[str, ...] = ("plane", "line", "point", "translation")
 _CONSTRAINTS = {"plane": 1, "line": 2, "point": 3}
@@ -66,7 +67,7 @@ class Variety:
             raise ValueError(f"points must have shape (..., 3), got {p.shape}")
         if self.kind == "translation":
             return p + self.offset
-        return p - 2.0 * (p @ self.A.T - self.b) @ self.A
+        return reflect(p, self.A, self.b)
 
     def residual_rms(self, p1: np.ndarray, p2: np.ndarray) -> float:
         """sqrt(mean_t ||mirror(p1_t) - p2_t||^2) in metres."""

@@ -18,9 +18,9 @@ import numpy as np
 import yaml
 
 from .demonstration import Demonstration, min_jerk_demonstration
-from .kinematics import JOINT_NAMES, Cell, flange_positions, mirror_joint_map
+from wam_cell_description.kinematics import JOINT_NAMES, Cell, flange_positions, mirror_joint_map
+from wam_cell_description.kinematics import ARMS
 
-ARMS = ("left", "right")
 CONFIG_NAME = "tasks.yaml"
 PACKAGE = "wam_dmp_node"
 # Linear part of the joint mirror map (SPEC 3.2): velocities and accelerations map by signs.

@@ -21,11 +21,12 @@ from typing import Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from .mcap_io import JOINT_STATE_TYPE, McapRecordingWriter, read_messages
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import ARMS, JOINT_NAMES
 
 DOF = 7
 N_COLUMNS = 1 + 6 * DOF
-WAM_JOINT_NAMES: Tuple[str, ...] = tuple(f'wam_j{i}' for i in range(1, DOF + 1))
-ARMS: Tuple[str, str] = ('left', 'right')
+WAM_JOINT_NAMES = JOINT_NAMES
 ACCELERATION_TYPE = 'trajectory_msgs/msg/JointTrajectoryPoint'
 
 
@@ -132,7 +133,7 @@ def full_data_to_mcap(data: FullData, out_path: os.PathLike | str, *,
     with McapRecordingWriter(out_path, compression=compression) as writer:
         topics = []
         for arm in arms:
-            js, acc = f'/{arm}/wam/joint_states', f'/{arm}/wam/joint_accelerations'
+            js, acc = driver.topic(arm, driver.JOINT_STATES), driver.topic(arm, 'joint_accelerations')
             writer.add_topic(js, JOINT_STATE_TYPE)
             writer.add_topic(acc, ACCELERATION_TYPE)
             topics.append((js, acc))
@@ -153,7 +154,7 @@ def full_data_to_mcap(data: FullData, out_path: os.PathLike | str, *,
 def _arm_series(path: Path, arm: str, joint_names: Sequence[str]
                 ) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray]]:
     """(stamps ns, q, qd or None, qdd or None) of one arm, columns in ``joint_names`` order."""
-    js, acc = f'/{arm}/wam/joint_states', f'/{arm}/wam/joint_accelerations'
+    js, acc = driver.topic(arm, driver.JOINT_STATES), driver.topic(arm, 'joint_accelerations')
     stamps, q, qd, acc_by_log, logs = [], [], [], {}, []
     for rec in read_messages(path, topics=[js, acc]):
         msg = rec.message

@@ -17,10 +17,10 @@ from typing import Callable
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
-from wam_dmp_node.core import kinematics as kin
-from wam_dmp_node.core.trajectory_validation import ValidTrajectory
+from wam_cell_description import kinematics as kin
+from wam_cell_description.trajectory_validation import ValidTrajectory
 
-from .urdf import EFFORT_LIMITS, FEEDBACK_LIMITS
+from wam_cell_description.urdf import EFFORT_LIMITS, FEEDBACK_LIMITS
 
 # libbarrett wam7w.conf joint PID gains (the integral term is left out: the
 # feed-forward carries the model, and an integrator would wind up on the stops).
@@ -89,15 +89,6 @@ def with_start(traj: ValidTrajectory, q_start: np.ndarray) -> ValidTrajectory:
         None if traj.velocities is None else np.vstack([zero, traj.velocities]),
         None if traj.accelerations is None else np.vstack([zero, traj.accelerations]),
     )
-
-
-def min_jerk_move(q_from: np.ndarray, q_to: np.ndarray, speed_fraction: float = 0.5, min_duration: float = 0.5):
-    """Rest-to-rest minimum-jerk move whose peak joint speed is ``speed_fraction`` of the velocity limits."""
-    q_from, q_to = np.asarray(q_from, float), np.asarray(q_to, float)
-    # A min-jerk profile peaks at 1.875 x the mean speed.
-    duration = max(min_duration, float(np.max(1.875 * np.abs(q_to - q_from) / (speed_fraction * kin.VELOCITY_LIMITS))))
-    zero = np.zeros((2, 7))
-    return ValidTrajectory(np.array([0.0, duration]), np.vstack([q_from, q_to]), zero, zero.copy())
 
 
 @dataclass

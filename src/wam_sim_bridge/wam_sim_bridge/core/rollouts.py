@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
-from wam_dmp_node.core.trajectory_validation import TrajectoryRejected, ValidTrajectory, validate_trajectory
+from wam_cell_description.trajectory_validation import TrajectoryRejected, ValidTrajectory, validate_trajectory
 
 from .controller import build_reference
-from .urdf import EFFORT_LIMITS, FEEDBACK_LIMITS
+from wam_cell_description.urdf import EFFORT_LIMITS, FEEDBACK_LIMITS
 from .controller import KD, KP
 from .world import ARMS, CellWorld, default_start
 

@@ -11,13 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from wam_dmp_node.core import kinematics as kin
-
-
-def reflect(points: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
-    """Mirror image of points (..., 3) through the plane n . p = offset."""
-    points = np.asarray(points, float)
-    return points - 2.0 * (points @ normal - offset)[..., None] * normal
+from wam_cell_description import kinematics as kin
+from wam_cell_description.geometry import reflect
+from wam_cell_description.motion import min_jerk
 
 
 @dataclass(frozen=True)
@@ -39,10 +35,8 @@ class MirrorPath:
 
     def _phase(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Minimum-jerk phase u(t) in [0, 1] and du/dt."""
-        s = np.clip(np.asarray(t, float) / self.duration, 0.0, 1.0)
-        u = s**3 * (10 - 15 * s + 6 * s**2)
-        du = 30 * s**2 * (1 - s) ** 2 / self.duration
-        return u, du
+        u, du, _ = min_jerk(np.asarray(t, float) / self.duration)
+        return u, du / self.duration
 
     def left(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Left target position and velocity at t, each (..., 3)."""

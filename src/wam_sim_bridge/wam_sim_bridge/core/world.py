@@ -15,11 +15,11 @@ from typing import Sequence
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
-from wam_dmp_node.core import kinematics as kin
+from wam_cell_description import kinematics as kin
 
-from .urdf import BASE_HEIGHT, write_wam_urdf
+from wam_cell_description.urdf import BASE_HEIGHT, write_wam_urdf
+from wam_cell_description.kinematics import ARMS
 
-ARMS: tuple[str, ...] = ("left", "right")
 FLANGE_LINK = 7  # PyBullet link index of wam_flange (links 0..6 are wam_link1..7)
 
 _URDF_PATH: str | None = None

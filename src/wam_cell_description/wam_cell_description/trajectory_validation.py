@@ -229,12 +229,3 @@ def time_scale_needed(
 def slowest(scales: Sequence[TimeScale]) -> TimeScale:
     """The scale of several arms' motions played together: one factor, so they stay in step."""
     return max(scales, key=lambda s: s.factor)
-
-
-def rejection_reason(*args, **kwargs) -> str:
-    """The reason :func:`validate_trajectory` would reject the command, or "" when it is valid."""
-    try:
-        validate_trajectory(*args, **kwargs)
-    except TrajectoryRejected as exc:
-        return str(exc)
-    return ""

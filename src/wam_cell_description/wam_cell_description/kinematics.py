@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+ARMS: tuple[str, str] = ("left", "right")  # the world frame is the left arm's base frame
 JOINT_NAMES: tuple[str, ...] = tuple(f"wam_j{i}" for i in range(1, 8))
 
 # SPEC 3.1 DH table: A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).

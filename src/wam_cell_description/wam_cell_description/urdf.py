@@ -11,7 +11,7 @@ mounting housing reaches 0.346 m below it as in the public WAM models
 from __future__ import annotations
 
 import numpy as np
-from wam_dmp_node.core import kinematics as kin
+from . import kinematics as kin
 
 # Continuous joint torque (Nm) = motor continuous torque x transmission ratio,
 # derived in reference/wam_drivers.md 2.3 (J2/J3 and J5/J6 share differentials;
