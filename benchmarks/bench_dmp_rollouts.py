@@ -1,4 +1,4 @@
-"""Batch DMP rollout generation vs movement_primitives' DMP (SPEC 12, first row).
+"""Batch DMP rollout generation vs movement_primitives' DMP (docs/design.md §12, first row).
 
 K = 75 rollouts of a d = 7, N_f = 10, Nt = 100 DMP (the via_point setting):
 `DmpModel.integrate` on the whole batch against `movement_primitives.dmp.DMP`
@@ -18,14 +18,14 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 try:
-    from wam_dmp_node.core.demonstration import min_jerk_demonstration
+    from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
 except ImportError:  # plain checkout without the workspace overlay
     sys.path.insert(0, str(ROOT / "src" / "wam_dmp_node"))
-    from wam_dmp_node.core.demonstration import min_jerk_demonstration
-from wam_dmp_node.core.dmp import DmpConfig, fit_dmp
+    from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
+from wam_dmp_node.core.learning.dmp import DmpConfig, fit_dmp
 
 K, D, NF = 75, 7, 10
-SIGMA0_SQ = 5000.0  # thesis σ0² for full weights (SPEC 5)
+SIGMA0_SQ = 5000.0  # thesis σ0² for full weights (docs/design.md §5)
 RESULTS = ROOT / "benchmarks" / "results" / "dmp_rollouts.json"
 
 

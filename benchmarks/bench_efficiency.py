@@ -1,4 +1,4 @@
-"""Learning efficiency: rollouts to reach the SPEC 12 threshold, 10 seeds per method.
+"""Learning efficiency: rollouts to reach the docs/design.md §12 threshold, 10 seeds per method.
 
 threshold (per seed) = demo reward + 0.9 x (best mean reward any method reached
 in that seed's runs - demo reward); a method's count is the rollouts done when
@@ -12,7 +12,7 @@ rollouts per update and updates (the task defaults of config/tasks.yaml).
   Targets: REPS+coordination < REPS and < CMA-ES.
 - midpoint_via_points, both arms learning (14 DOF): REPS vs REPS +
   coordination, r = 2, 3, 4. Target: coordination (r <= 4) <= 0.5 x REPS.
-- midpoint_via_points_multiprofile (no SPEC target): the same 14-DOF comparison
+- midpoint_via_points_multiprofile (no design target): the same 14-DOF comparison
   (r = 3, 4) on a demonstration whose joints move on different smooth profiles
   (staggered windows and excursions, as a recorded lift would), the via-points
   moved with it (the same offsets from the demo midpoint). Checks whether the
@@ -41,12 +41,12 @@ import numpy as np  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 try:
-    from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
+    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
 except ImportError:  # plain checkout without the workspace overlay
     sys.path.insert(0, str(ROOT / "src" / "wam_dmp_node"))
-    from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
-from wam_dmp_node.core.curves import median_curve, plot_learning_curves, rollouts_to_threshold, threshold  # noqa: E402
-from wam_dmp_node.core.tasks import ARMS, Task, get_task  # noqa: E402
+    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
+from wam_dmp_node.core.plots.curves import median_curve, plot_learning_curves, rollouts_to_threshold, threshold  # noqa: E402
+from wam_dmp_node.core.learning.tasks import ARMS, Task, get_task  # noqa: E402
 
 RESULTS_DIR = ROOT / "benchmarks" / "results"
 RESULTS = RESULTS_DIR / "efficiency.json"
@@ -200,7 +200,7 @@ def _median_hits(suite: dict, method: str) -> float:
 
 
 def targets(results: dict) -> dict:
-    """SPEC 12 target checks as ratios of median rollouts to threshold."""
+    """docs/design.md §12 target checks as ratios of median rollouts to threshold."""
     out = {}
     via = results.get("via_point")
     if via:
@@ -208,7 +208,7 @@ def targets(results: dict) -> dict:
         out["via_point: coordination / reps"] = {"ratio": c / r, "target": "< 1", "met": c < r}
         out["via_point: coordination / cma-es"] = {"ratio": c / e, "target": "< 1", "met": c < e}
     for task, note in (("midpoint_via_points", None),
-                       ("midpoint_via_points_multiprofile", "no SPEC target: the demonstration check")):
+                       ("midpoint_via_points_multiprofile", "no design target: the demonstration check")):
         mid = results.get(task)
         if not mid:
             continue

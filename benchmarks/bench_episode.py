@@ -1,4 +1,4 @@
-"""Thesis-size learning episode wall time (SPEC 12, second row).
+"""Thesis-size learning episode wall time (docs/design.md §12, second row).
 
 100 updates x 75 rollouts of via_point (d = 7, N_f = 10, Nt = 100) on the
 kinematic backend, REPS with and without the coordination matrix: the whole
@@ -24,10 +24,10 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 try:
-    from wam_dmp_node.core.episode import Episode, EpisodeConfig
+    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig
 except ImportError:  # plain checkout without the workspace overlay
     sys.path.insert(0, str(ROOT / "src" / "wam_dmp_node"))
-    from wam_dmp_node.core.episode import Episode, EpisodeConfig
+    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig
 
 TARGET_S = 1.0
 RESULTS = ROOT / "benchmarks" / "results" / "episode.json"

@@ -77,7 +77,7 @@ def lateness_figures(received_ns: np.ndarray, stamps_ns: np.ndarray, dt: float) 
 
 def _recorded_missing_ticks(folder: pathlib.Path) -> dict:
     """Per arm: ticks between the first and last recorded joint_states that the recorder lacks."""
-    from wam_dmp_node.core.mcap_io import read_messages
+    from wam_dmp_node.core.files.mcap_reader import read_messages
 
     files = sorted(folder.glob("*.mcap"))
     missing = {}

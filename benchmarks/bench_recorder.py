@@ -1,4 +1,4 @@
-"""Recorder and replay benchmark (SPEC 12: recorder at 2 x 500 Hz JointState, 0 messages lost).
+"""Recorder and replay benchmark (docs/design.md §12: recorder at 2 x 500 Hz JointState, 0 messages lost).
 
 A publisher process sends both arms' joint_states at 500 Hz on absolute deadlines for
 ``duration`` seconds while the ``recorder`` node records them; published and recorded counts are
@@ -88,7 +88,8 @@ def replay_timing(recording: Path, work: Path, seconds: float = 10.0) -> dict:
     import rclpy
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
-    from wam_dmp_node.core.mcap_io import McapRecordingWriter, read_info, read_messages
+    from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+    from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 
     clip = work / 'clip.mcap'
     channel = read_info(recording).channels[TOPICS[0]]
@@ -137,7 +138,7 @@ def run(duration: float = 60.0, rate: float = 500.0) -> dict:
     import rclpy
     from std_srvs.srv import Trigger
     from wam_learning_msgs.srv import StartRecording
-    from wam_dmp_node.core.mcap_io import read_info
+    from wam_dmp_node.core.files.mcap_reader import read_info
 
     work = Path(tempfile.mkdtemp(prefix='bench_recorder_'))
     path = work / 'bench.mcap'

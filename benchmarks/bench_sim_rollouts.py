@@ -1,4 +1,4 @@
-"""Sim bridge fast rollouts vs bare stepSimulation of the same two-arm model (SPEC 12: ratio >= 0.8).
+"""Sim bridge fast rollouts vs bare stepSimulation of the same two-arm model (docs/design.md §12: ratio >= 0.8).
 
 75 one-second two-arm rollouts run through the rollout engine (core.rollouts.RolloutEngine,
 the code behind /sim_bridge/execute_rollouts: validation, interpolation, inverse-dynamics

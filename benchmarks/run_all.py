@@ -1,8 +1,8 @@
-"""`make bench`: every benchmark of SPEC 12, each against its baseline in the same run.
+"""`make bench`: every benchmark of docs/design.md §12, each against its baseline in the same run.
 
 Each benchmark runs as its own process (so one cannot slow or break another) and writes
 its JSON to benchmarks/results/; this script then writes benchmarks/results/summary.json
-and summary.md: the machine, versions, date, and one row per SPEC 12 target with the
+and summary.md: the machine, versions, date, and one row per docs/design.md §12 target with the
 measured figure, the baseline's figure and whether the target is met.
 """
 from __future__ import annotations
@@ -43,7 +43,7 @@ def load(name: str) -> dict:
 
 
 def rows() -> list[dict]:
-    """SPEC 12 rows from the benchmarks' JSON files."""
+    """docs/design.md §12 rows from the benchmarks' JSON files."""
     out = []
     dmp = load('dmp_rollouts.json')
     if dmp:

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# colcon build of ros_ws against the venv, which is the ament prefix (SPEC 2.1).
+# colcon build of ros_ws against the venv, which is the ament prefix (docs/design.md §2.1).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=/dev/null

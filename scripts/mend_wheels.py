@@ -1,4 +1,4 @@
-"""Mend the ROS 2 Jazzy PyPI wheels so the venv works as an ament prefix (SPEC 2.1).
+"""Mend the ROS 2 Jazzy PyPI wheels so the venv works as an ament prefix (docs/design.md §2.1).
 
 The wheels' CMake export files name the include directories of the machine that
 built them (/opt/python/cp311-cp311/...). rosidl_generate_interfaces then fails

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Idempotent setup: the .venv with every pinned dependency, the wheel mends of
-# SPEC 2.1, then a colcon build of ros_ws. Safe to run again; with nothing
+# docs/design.md §2.1, then a colcon build of ros_ws. Safe to run again; with nothing
 # changed it only re-checks stamps and lets colcon find nothing to do.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -49,3 +49,22 @@ def ros_node():
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def cell_client(ros_node):
+    """make(kinds) -> a CellClient on the test's node (the facade the demo uses)."""
+    from wam_bringup.cell_client import SERVICES, CellClient
+
+    def spin() -> None:
+        ros_node.executor_for_test.spin_once(timeout_sec=0.05)
+
+    made = []
+
+    def make(kinds=tuple(SERVICES)):
+        made.append(CellClient(ros_node, spin, kinds))
+        return made[-1]
+
+    yield make
+    for client in made:
+        client.close()

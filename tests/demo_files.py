@@ -4,8 +4,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from wam_dmp_node.core.mcap_io import McapRecordingWriter
-from wam_dmp_node.core.tasks import get_task
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+from wam_dmp_node.core.learning.tasks import get_task
 
 
 def write_slow_demo(path: Path, task: str, stretch: float, topics: Mapping[str, str],

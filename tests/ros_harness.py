@@ -11,15 +11,13 @@ import time
 from typing import Callable, Optional
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-INSTALL = ROOT / 'ros_ws' / 'install'
 
 
 def executable(package: str, name: str) -> pathlib.Path:
-    """Where `ros2 run package name` finds the executable."""
-    path = INSTALL / package / 'lib' / package / name
-    if not path.exists():
-        raise FileNotFoundError(f'{path} missing: build the workspace (make setup)')
-    return path
+    """Where `ros2 run package name` finds the executable (the bringup's lookup)."""
+    from wam_bringup.cell import find_executable
+
+    return find_executable(package, name)
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, poll: Optional[Callable[[], None]] = None,
@@ -34,25 +32,6 @@ def wait_until(predicate: Callable[[], bool], timeout: float, poll: Optional[Cal
         else:
             time.sleep(period)
     return predicate()
-
-
-def wait_answering(client, refused_request, timeout: float, spin: Callable[[], None]) -> bool:
-    """True once the service answers this client, within timeout (s).
-
-    service_is_ready() sees the server's request reader; the server's reply writer can match
-    this client later, and a reply sent before that is dropped. So readiness is an answer to a
-    request the server refuses (changing nothing), asked until one comes back, like a
-    wait_for_service that sees the whole round trip.
-    """
-    deadline = time.monotonic() + timeout
-    if not wait_until(client.service_is_ready, timeout, spin):
-        return False
-    while time.monotonic() < deadline:
-        future = client.call_async(refused_request)
-        if wait_until(future.done, min(2.0, max(0.0, deadline - time.monotonic())), spin):
-            return True
-        client.remove_pending_request(future)
-    return False
 
 
 class ProcessGroup:

@@ -24,12 +24,12 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'dmp = wam_dmp_node.dmp_node:main',
-            'learner = wam_dmp_node.learner_node:main',
-            'recorder = wam_dmp_node.recorder_node:main',
-            'replay = wam_dmp_node.replay_node:main',
-            'wam-learn = wam_dmp_node.learn_cli:main',
-            'wam-convert-thesis = wam_dmp_node.convert_cli:main',
+            'dmp = wam_dmp_node.nodes.dmp_node:main',
+            'learner = wam_dmp_node.nodes.learner_node:main',
+            'recorder = wam_dmp_node.nodes.recorder_node:main',
+            'replay = wam_dmp_node.nodes.replay_node:main',
+            'wam-learn = wam_dmp_node.cli.learn_cli:main',
+            'wam-convert-thesis = wam_dmp_node.cli.convert_cli:main',
         ],
     },
 )

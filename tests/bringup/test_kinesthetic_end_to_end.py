@@ -5,9 +5,9 @@ from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from ros_harness import wait_answering, wait_until
-from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info
-from wam_learning_msgs.srv import FitDemonstration, StartRecording
+from ros_harness import wait_until
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.mcap_reader import read_info
 from wam_sim_bridge.core.world import default_start
 
 ARMS = ('left', 'right')
@@ -15,7 +15,7 @@ ARMS = ('left', 'right')
 
 # Every node on the bridge's sim time, as in the sim profile: the demonstration does not depend on
 # how busy the machine is (tests/sim/test_teacher.py).
-def test_teach_record_fit_replay(ros_node, processes, tmp_path):
+def test_teach_record_fit_replay(ros_node, cell_client, processes, tmp_path):
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
     latest = {}
     for arm in ARMS:
@@ -24,19 +24,9 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
     processes.start('wam_sim_bridge', 'sim_bridge')
     processes.start('wam_dmp_node', 'dmp')
     processes.start('wam_dmp_node', 'recorder', ros_args=('-p', f'output_dir:={tmp_path}', '-p', 'use_sim_time:=true'))
-    clients = {'start': ros_node.create_client(StartRecording, '/recorder/start'),
-               'stop': ros_node.create_client(Trigger, '/recorder/stop'),
-               'fit': ros_node.create_client(FitDemonstration, '/dmp/fit_demonstration')}
+    client = cell_client(('record', 'stop', 'fit'))
     assert wait_until(lambda: len(latest) == 2, 60.0, spin)
-    # Refused requests (the folder exists, nothing is recording, nothing to fit) show each service answers.
-    refused = {'start': StartRecording.Request(path=str(tmp_path)), 'stop': Trigger.Request(),
-               'fit': FitDemonstration.Request()}
-    assert all(wait_answering(clients[kind], refused[kind], 60.0, spin) for kind in clients)
-
-    def call(kind, request):
-        future = clients[kind].call_async(request)
-        assert wait_until(future.done, 60.0, spin)
-        return future.result()
+    assert client.wait_answering(client.clients, 60.0)
 
     demo = tmp_path / 'teach.mcap'
     guiding = []
@@ -44,17 +34,17 @@ def test_teach_record_fit_replay(ros_node, processes, tmp_path):
     teacher = processes.start('wam_sim_bridge', 'virtual_teacher', ros_args=('-p', 'duration:=4.0', '-p', 'prepare_speed_fraction:=0.6'))
     # The demonstration is the guided motion: record from the teacher's first push on.
     assert wait_until(lambda: bool(guiding), 120.0, spin), processes.log(teacher)
-    started = call('start', StartRecording.Request(path=str(demo)))
+    started = client.call('record', path=str(demo))
     assert started.success, started.message
     assert wait_until(lambda: teacher.poll() is not None, 120.0, spin), processes.log(teacher)
     assert teacher.returncode == 0, processes.log(teacher)
-    stopped = call('stop', Trigger.Request())
+    stopped = client.call('stop')
     assert stopped.success and str(demo) in stopped.message
     info = read_info(demo)
     assert info.complete and info.message_counts['/left/wam/joint_states'] > 1500
 
     for arm in ARMS:
-        fit = call('fit', FitDemonstration.Request(mcap_file=str(demo), topic=f'/{arm}/wam/joint_states', dt=0.02))
+        fit = client.call('fit', mcap_file=str(demo), topic=f'/{arm}/wam/joint_states', dt=0.02)
         assert fit.success, fit.message
         assert fit.rms_error < 0.01, fit.message
         assert list(fit.parameters.joint_names) == [f'wam_j{i}' for i in range(1, 8)]

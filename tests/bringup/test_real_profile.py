@@ -7,14 +7,13 @@ from pathlib import Path
 import numpy as np
 
 from demo_files import write_slow_demo
-from learner_client import LearnerClient
-from wam_dmp_node.core.mcap_io import read_messages
+from wam_dmp_node.core.files.mcap_reader import read_messages
 
 HERE = Path(__file__).resolve().parent
 NAMES = {arm: [f'{arm}_j{i}' for i in range(1, 8)] for arm in ('left', 'right')}
 
 
-def test_robot_episode_against_standin_drivers(ros_node, processes, tmp_path):
+def test_robot_episode_against_standin_drivers(cell_client, processes, tmp_path):
     driver = processes.start_command([sys.executable, str(HERE / 'standin_driver.py')], 'standin_driver')
     demo = tmp_path / 'demo.mcap'
     # Four times slower than the task's 1 s motion, so that most perturbed rollouts stay within the WAM's
@@ -25,9 +24,9 @@ def test_robot_episode_against_standin_drivers(ros_node, processes, tmp_path):
                            '--set', 'learner.start_speed_fraction=0.5',
                            # The stand-in is a Python process on a busy test machine, not a 500 Hz driver.
                            '--set', 'learner.state_timeout=5.0')
-    learner = LearnerClient(ros_node)
-    assert learner.wait_ready(30.0), processes.log(cell)
-    response = learner.start(task='via_point', demo_file=str(demo), backend='robot', num_updates=2,
+    learner = cell_client(('learn', 'cancel', 'status'))
+    assert learner.wait_answering(learner.clients, 30.0), processes.log(cell)
+    response = learner.call('learn', task='via_point', demo_file=str(demo), backend='robot', num_updates=2,
                              rollouts_per_update=3, seed=2)
     assert response.accepted, response.message
     result = learner.wait_result(response.episode_id, 180.0)

@@ -1,18 +1,18 @@
 """Test-only reference forms of the coordination-matrix equations (docs/design.md §6).
 
 Direct, unoptimized transcriptions of the thesis's `policyREPS` script, against which the
-production code in wam_dmp_node.core.coordination is checked.
+production code in wam_dmp_node.core.learning.coordination is checked.
 """
 from __future__ import annotations
 
 import numpy as np
-from wam_dmp_node.core.coordination import _check_omega
+from wam_dmp_node.core.learning.coordination import _check_omega
 
 
 def latent_forcing(
     H: np.ndarray, omega: np.ndarray, theta: np.ndarray, xi: np.ndarray | None = None
 ) -> np.ndarray:
-    """f_i = Ω (I_r ⊗ h(x_i)ᵀ) θ + (I_d ⊗ h(x_i)ᵀ) ξ, shape (K, Nt, d) (42, SPEC 6).
+    """f_i = Ω (I_r ⊗ h(x_i)ᵀ) θ + (I_d ⊗ h(x_i)ᵀ) ξ, shape (K, Nt, d) (42, docs/design.md §6).
 
     theta (K, r·Nf) or (r·Nf,); xi (K, d·Nf) joint-space exploration or None.
     """

@@ -1,10 +1,10 @@
-"""Coordination-matrix reduction (SPEC 6, thesis (42)–(47)) with the Σ_f exploration."""
+"""Coordination-matrix reduction (docs/design.md §6, thesis (42)–(47)) with the Σ_f exploration."""
 
 import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from wam_dmp_node.core.coordination import (
+from wam_dmp_node.core.learning.coordination import (
     ExplorationSchedule,
     init_coordination,
     latent_weights,
@@ -12,9 +12,9 @@ from wam_dmp_node.core.coordination import (
     projection_matrix,
     reestimate,
 )
-from wam_dmp_node.core.demonstration import Demonstration, min_jerk_demonstration
-from wam_dmp_node.core.dmp import DmpConfig, fit_dmp
-from wam_dmp_node.core.policy import reps_weights
+from wam_dmp_node.core.learning.demonstration import Demonstration, min_jerk_demonstration
+from wam_dmp_node.core.learning.dmp import DmpConfig, fit_dmp
+from wam_dmp_node.core.learning.policy import reps_weights
 
 from coordination_reference import latent_forcing, projection_matrix_pinv_form
 

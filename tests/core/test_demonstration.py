@@ -1,9 +1,9 @@
-"""Demonstration matrix and preprocessing (SPEC 4.1) on analytic signals."""
+"""Demonstration matrix and preprocessing (docs/design.md §4.1) on analytic signals."""
 
 import numpy as np
 import pytest
 
-from wam_dmp_node.core.demonstration import (
+from wam_dmp_node.core.learning.demonstration import (
     Demonstration,
     from_positions,
     min_jerk_demonstration,

@@ -1,10 +1,10 @@
-"""DMP basis, fitting and batch integration against SPEC 4.2–4.4 (thesis 14–16, 29–36)."""
+"""DMP basis, fitting and batch integration against docs/design.md §4.2–4.4 (thesis 14–16, 29–36)."""
 
 import numpy as np
 import pytest
 
-from wam_dmp_node.core.demonstration import Demonstration, min_jerk_demonstration
-from wam_dmp_node.core.dmp import (
+from wam_dmp_node.core.learning.demonstration import Demonstration, min_jerk_demonstration
+from wam_dmp_node.core.learning.dmp import (
     DmpConfig,
     basis_matrix,
     fit_dmp,
@@ -14,12 +14,12 @@ from wam_dmp_node.core.dmp import (
 
 
 def thesis_demo():
-    """Via-point demo: 7 joints, 0 -> 1 rad in 1 s at dt 0.01 (SPEC 8)."""
+    """Via-point demo: 7 joints, 0 -> 1 rad in 1 s at dt 0.01 (docs/design.md §8)."""
     return min_jerk_demonstration(np.zeros(7), np.ones(7), duration=1.0, dt=0.01)
 
 
 def loop_reference(y0, yd0, ydd0, goal, forcing, tau, dt, cfg):
-    """Plain per-rollout, per-step SPEC 4.4 loop, f_{i-1} driving step i."""
+    """Plain per-rollout, per-step docs/design.md §4.4 loop, f_{i-1} driving step i."""
     k, nt, d = forcing.shape
     out = np.zeros((3, k, nt, d))
     for r in range(k):
@@ -71,7 +71,7 @@ def test_fit_reproduces_thesis_min_jerk_demo(capsys):
     with capsys.disabled():
         print("\nmin-jerk refit position RMS (rad): " + ", ".join(f"lambda={k}: {v:.4f}" for k, v in rms.items()))
     assert rms[0.1] < 1e-2
-    # Regularization trades fit for smaller weights (SPEC 4.3).
+    # Regularization trades fit for smaller weights (docs/design.md §4.3).
     assert rms[0.0] < rms[0.1] < rms[1.0]
     model = fit_dmp(demo)
     assert model.theta0.shape == (70,)

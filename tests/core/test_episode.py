@@ -1,16 +1,16 @@
-"""The learning episode loop (SPEC 5-7, 12): behaviour on the thesis tasks, determinism, resume."""
+"""The learning episode loop (docs/design.md §5–7, 12): behaviour on the thesis tasks, determinism, resume."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from wam_dmp_node.core.coordination import project, projection_matrix
-from wam_dmp_node.core.curves import read_csv, rollouts_to_threshold, threshold, write_csv
-from wam_dmp_node.core.demonstration import min_jerk_demonstration
-from wam_dmp_node.core.dmp import Rollouts
-from wam_dmp_node.core.episode import Episode, EpisodeConfig, load_checkpoint
-from wam_dmp_node.core.policy import reps_weights, weighted_gaussian
+from wam_dmp_node.core.learning.coordination import project, projection_matrix
+from wam_dmp_node.core.plots.curves import read_csv, rollouts_to_threshold, threshold, write_csv
+from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
+from wam_dmp_node.core.learning.dmp import Rollouts
+from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, load_checkpoint
+from wam_dmp_node.core.learning.policy import reps_weights, weighted_gaussian
 
 SEEDS = range(5)
 
@@ -61,7 +61,7 @@ def test_reps_beats_wmlps_and_coordination_is_faster(via_point_runs):
     reps = np.array([e.records[-1].mean_reward for e in via_point_runs["reps"]])
     wmlps = np.array([e.records[-1].mean_reward for e in via_point_runs["wmlps"]])
     demo = via_point_runs["reps"][0].demo_reward
-    # REPS improves the demo many-fold; WMLPS with the thesis's exp(R) barely moves (SPEC 5.2).
+    # REPS improves the demo many-fold; WMLPS with the thesis's exp(R) barely moves (docs/design.md §5.2).
     assert np.all(reps > wmlps + 0.05), (reps, wmlps)
     assert np.all(reps > demo + 0.08)
     # REPS + coordination (r = 2, Sigma_f defaults) reaches plain REPS's final reward in fewer rollouts.
@@ -184,7 +184,7 @@ def test_symmetric_rollouts_whose_follower_fails_are_rejected():
     clone.bit_generator.state = ep.rng.bit_generator.state
     samples = policy0.sample(clone, 12)
     rec = ep.step()
-    # Invalid rollouts are not executed, get NaN and so weight 0 (SPEC 5.3, 7.3).
+    # Invalid rollouts are not executed, get NaN and so weight 0 (docs/design.md §5.3, 7.3).
     assert executed[-2:] == [8, 1] and rec.num_valid == 8
     invalid = np.zeros(12, dtype=bool)
     invalid[1::3] = True
@@ -207,7 +207,7 @@ def test_follower_limit_violations_are_rejected():
 
 
 def _rollouts_to_threshold(runs):
-    """SPEC 12: per seed, threshold from the demo reward and the best mean reward any method reached."""
+    """docs/design.md §12: per seed, threshold from the demo reward and the best mean reward any method reached."""
     out = {m: [] for m in runs}
     for i in range(len(next(iter(runs.values())))):
         demo = runs["none"][i].demo_reward
@@ -229,7 +229,7 @@ def test_symmetric_learning_needs_fewer_rollouts():
 
 
 def test_wam_learn_writes_one_curve_per_method(tmp_path, capsys):
-    from wam_dmp_node.learn_cli import main
+    from wam_dmp_node.cli.learn_cli import main
 
     out = tmp_path / "learn"
     assert main(["--task", "via_point", "--algorithm", "reps", "--reduction", "none", "coordination",

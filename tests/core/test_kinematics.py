@@ -1,4 +1,4 @@
-"""WAM DH kinematics, IK and the two-arm cell (SPEC 3)."""
+"""WAM DH kinematics, IK and the two-arm cell (docs/design.md §3)."""
 
 import numpy as np
 import pytest

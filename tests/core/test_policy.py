@@ -1,10 +1,10 @@
-"""REPS / WMLPS weights and the weighted Gaussian update (SPEC 5, thesis (1)–(6))."""
+"""REPS / WMLPS weights and the weighted Gaussian update (docs/design.md §5, thesis (1)–(6))."""
 
 import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from wam_dmp_node.core.policy import (
+from wam_dmp_node.core.learning.policy import (
     GaussianPolicy,
     reps_dual,
     reps_weights,

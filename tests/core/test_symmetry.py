@@ -1,11 +1,11 @@
-"""Bimanual symmetry: varieties, fit (48), choice and the follower map (SPEC 7)."""
+"""Bimanual symmetry: varieties, fit (48), choice and the follower map (docs/design.md §7)."""
 
 import numpy as np
 import pytest
 
 from wam_cell_description import kinematics as kin
-from wam_dmp_node.core import symmetry as sym
-from wam_dmp_node.core.symmetry_plot import plot_symmetry
+from wam_dmp_node.core.learning import symmetry as sym
+from wam_dmp_node.core.plots.symmetry_plot import plot_symmetry
 
 NOISE = 1e-3  # m, per coordinate on both paths
 

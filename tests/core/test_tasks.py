@@ -1,11 +1,11 @@
-"""Task registry and rewards (SPEC 8) against hand computations of their equations."""
+"""Task registry and rewards (docs/design.md §8) against hand computations of their equations."""
 
 import numpy as np
 import pytest
 
-from wam_dmp_node.core.dmp import Rollouts
+from wam_dmp_node.core.learning.dmp import Rollouts
 from wam_cell_description.kinematics import Cell, forward_kinematics
-from wam_dmp_node.core.tasks import TASKS, get_task, load_config
+from wam_dmp_node.core.learning.tasks import TASKS, get_task, load_config
 
 
 def _rollouts(rng, k, nt, scale=0.3, offset=None):
@@ -15,7 +15,7 @@ def _rollouts(rng, k, nt, scale=0.3, offset=None):
 
 
 def _flange(q, arm):
-    """Independent FK: translation of the full 4x4 chain, right arm through the cell base (SPEC 3.2)."""
+    """Independent FK: translation of the full 4x4 chain, right arm through the cell base (docs/design.md §3.2)."""
     base = Cell().base(arm)
     out = np.empty(q.shape[:-1] + (3,))
     for idx in np.ndindex(q.shape[:-1]):
@@ -179,7 +179,7 @@ def test_bad_trajectories():
         task.reward({"left": _rollouts(rng, 2, 100)})
     with pytest.raises(ValueError, match="beyond the trajectory length"):
         get_task("via_point").reward({"left": _rollouts(rng, 2, 30)})
-    # A NaN rollout gets a NaN reward (SPEC 5.3: the policy rejects it), the others are unaffected.
+    # A NaN rollout gets a NaN reward (docs/design.md §5.3: the policy rejects it), the others are unaffected.
     roll = _rollouts(rng, 3, 100)
     roll.positions[1, 49, 2] = np.nan
     r = get_task("via_point").reward({"left": roll})

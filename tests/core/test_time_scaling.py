@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from wam_cell_description import kinematics as kin
-from wam_dmp_node.core.demo_sources import time_scaled
-from wam_dmp_node.core.demonstration import Demonstration
+from wam_dmp_node.core.files.demo_sources import time_scaled
+from wam_dmp_node.core.learning.demonstration import Demonstration
 from wam_cell_description.trajectory_validation import time_scale_needed
 
 

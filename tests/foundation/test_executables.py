@@ -1,10 +1,10 @@
-"""Every executable of SPEC 9.2 starts, shows up on the ROS graph under its node name, and exits 0 on a signal."""
+"""Every executable of docs/design.md §9.2 starts, shows up on the ROS graph under its node name, and exits 0 on a signal."""
 import signal
 
 import pytest
 
 from ros_harness import wait_until
-from wam_dmp_node.core.mcap_io import McapRecordingWriter
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
 NODES = [
     ('wam_dmp_node', 'dmp', 'dmp'),

@@ -1,4 +1,4 @@
-"""The layout of SPEC 2, the installed workspace, the pinned venv and the Docker recipe."""
+"""The layout of docs/design.md §2, the installed workspace, the pinned venv and the Docker recipe."""
 import importlib.metadata
 import pathlib
 import re
@@ -7,7 +7,7 @@ import sysconfig
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros_ws' / 'install'
-PACKAGES = ('wam_learning_msgs', 'wam_dmp_node', 'wam_sim_bridge', 'wam_bringup')
+PACKAGES = ('wam_learning_msgs', 'wam_cell_description', 'wam_dmp_node', 'wam_sim_bridge', 'wam_bringup')
 EXECUTABLES = {
     'wam_dmp_node': ('learner', 'dmp', 'recorder', 'replay'),
     'wam_sim_bridge': ('sim_bridge', 'virtual_teacher'),
@@ -15,7 +15,7 @@ EXECUTABLES = {
 }
 
 
-def test_layout_of_spec_section_2():
+def test_layout_of_the_repository():
     for path in ('README.md', 'Makefile', 'scripts/setup.sh', 'ros_ws', 'docker/Dockerfile',
                  'tests', 'benchmarks', '.ci/run', *(f'src/{p}/package.xml' for p in PACKAGES)):
         assert (ROOT / path).exists(), path

@@ -1,4 +1,4 @@
-"""The recorder node as a process, against a real rclpy publisher process (SPEC 9.2, 10, 11)."""
+"""The recorder node as a process, against a real rclpy publisher process (docs/design.md §9.2, 10, 11)."""
 
 import os
 import re
@@ -16,7 +16,8 @@ from wam_learning_msgs.srv import StartRecording
 from joint_state_publisher import expected_pose, expected_values
 from ros_harness import ProcessGroup, wait_until
 from ros_helpers import call, spin_for, start_publisher
-from wam_dmp_node.core.mcap_io import parse_qos_profiles, read_info, read_messages
+from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles
+from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 
 ARMS = ['left', 'right']
 JS = [f'/{a}/wam/joint_states' for a in ARMS]
@@ -119,7 +120,9 @@ def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp
 
 def test_bad_requests_get_success_false_and_node_keeps_serving(publisher, processes, ros_node,
                                                                tmp_path):
-    start_recorder(processes, tmp_path, wait=0.5)
+    # The publisher must be discovered within type_wait for the requests that name it: 3 s is ample
+    # on a loaded machine; the unknown topic costs that long once.
+    start_recorder(processes, tmp_path, wait=3.0)
     stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request())
     assert not stop.success and 'not recording' in stop.message
 

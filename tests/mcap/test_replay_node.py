@@ -1,4 +1,4 @@
-"""The replay node as a process: recorded timing, remap, and the trajectory mode (SPEC 10)."""
+"""The replay node as a process: recorded timing, remap, and the trajectory mode (docs/design.md §10)."""
 
 import numpy as np
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
@@ -7,7 +7,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ros_harness import wait_until
 from ros_helpers import spin_for
-from wam_dmp_node.core.mcap_io import McapRecordingWriter
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
 NAMES = [f'wam_j{i}' for i in range(1, 8)]
 T0 = 1_750_000_000_000_000_000
@@ -49,6 +49,9 @@ def test_topics_mode_keeps_recorded_timing_and_remaps(processes, ros_node, tmp_p
         '-p', f'file:={path}', '-p', 'rate:=1.0', '-p', 'delay:=2.0',
         '-p', "remap:=['/left/wam/joint_states:=/replay_test/joint_states']"))
     assert run_to_exit(processes, ros_node, proc, 20.0) == 0
+    # The replay waited for our acknowledgements: everything sent is in our reader's queue.
+    wait_until(lambda: len(received) >= log_ns.size, 10.0,
+               poll=lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.01))
 
     assert [int(m.header.frame_id) for _, m in received] == list(range(log_ns.size))
     for k, (_, msg) in enumerate(received):

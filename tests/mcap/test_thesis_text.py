@@ -1,11 +1,13 @@
-"""The thesis's FullData.txt format and its MCAP conversion (SPEC 10)."""
+"""The thesis's FullData.txt format and its MCAP conversion (docs/design.md §10)."""
 
 import numpy as np
 import pytest
 
-from wam_dmp_node.convert_cli import main as convert_main
-from wam_dmp_node.core.mcap_io import McapRecordingWriter, load_joint_state_demo, read_info
-from wam_dmp_node.core.thesis_text import (
+from wam_dmp_node.cli.convert_cli import main as convert_main
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.mcap_reader import read_info
+from wam_dmp_node.core.files.thesis_text import (
     FullData, N_COLUMNS, WAM_JOINT_NAMES, full_data_to_mcap, mcap_to_full_data, read_full_data,
     write_full_data)
 
@@ -79,7 +81,7 @@ def test_missing_accelerations_are_differentiated(tmp_path):
     back = mcap_to_full_data(path, start_time_ns=None)
     assert np.allclose(back.t, data.t - data.t[0])
     assert np.array_equal(back.qd1, data.qd1)
-    # SPEC 4.1: missing derivatives are central differences; interior error is O(dt^2).
+    # docs/design.md §4.1: missing derivatives are central differences; interior error is O(dt^2).
     inner = slice(1, -1)
     scale = np.max(np.abs(data.qd2))
     assert np.max(np.abs(back.qd2[inner] - data.qd2[inner])) < 1e-3 * scale

@@ -2,28 +2,23 @@
 import numpy as np
 import pytest
 
-from ros_harness import wait_answering, wait_until
 from wam_cell_description.ros.conversions import trajectory_arrays
-from wam_dmp_node.conversions import parameters_to_msg, rollout_to_msg
-from wam_dmp_node.core.demonstration import min_jerk_demonstration
-from wam_dmp_node.core.dmp import DmpConfig, fit_dmp
-from wam_dmp_node.core.parameters import parameters_of
+from wam_dmp_node.ros.conversions import parameters_to_msg, rollout_to_msg
+from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
+from wam_dmp_node.core.learning.dmp import DmpConfig, fit_dmp
+from wam_dmp_node.core.learning.parameters import parameters_of
 from wam_learning_msgs.srv import FitDemonstration, GenerateTrajectory
 
 
 @pytest.fixture
-def dmp_service(ros_node, processes):
+def dmp_service(cell_client, processes):
     proc = processes.start('wam_dmp_node', 'dmp')
-    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
-    clients = {'generate': ros_node.create_client(GenerateTrajectory, '/dmp/generate_trajectory'),
-               'fit': ros_node.create_client(FitDemonstration, '/dmp/fit_demonstration')}
-    # Empty requests are refused (no weights, no demonstration): readiness changes nothing.
-    refused = {'generate': GenerateTrajectory.Request(), 'fit': FitDemonstration.Request()}
-    assert all(wait_answering(clients[kind], refused[kind], 30.0, spin) for kind in clients), processes.log(proc)
+    client = cell_client(('generate', 'fit'))
+    assert client.wait_answering(client.clients, 30.0), processes.log(proc)
 
     def call(kind, request):
-        future = clients[kind].call_async(request)
-        assert wait_until(future.done, 30.0, spin), f'{kind}: no response'
+        future = client.clients[kind].call_async(request)
+        assert client.wait_until(future.done, 30.0), f'{kind}: no response'
         return future.result()
 
     yield call
@@ -107,7 +102,7 @@ def test_fit_demonstration_from_a_trajectory(dmp_service):
 
 def test_fit_demonstration_from_an_mcap_recording(dmp_service, tmp_path):
     from demo_files import write_slow_demo
-    from wam_dmp_node.core.demo_sources import load_mcap_demonstrations
+    from wam_dmp_node.core.files.demo_sources import load_mcap_demonstrations
 
     recording = tmp_path / 'demo.mcap'
     names = {'left': [f'wam_j{i}' for i in range(1, 8)]}

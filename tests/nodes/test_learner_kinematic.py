@@ -5,20 +5,18 @@ import pathlib
 import numpy as np
 import pytest
 
-from learner_client import LearnerClient
 from ros_harness import wait_until
-from wam_dmp_node.core.episode import Episode, EpisodeConfig
-from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus
+from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig
 
 EPISODE_FILES = ('config.json', 'checkpoint.npz', 'progress.csv', 'learning_curve.png',
                  'learned_parameters.json', 'learned_motion.mcap', 'result.json')
 
 
 @pytest.fixture
-def learner(ros_node, processes, tmp_path):
+def learner(cell_client, processes, tmp_path):
     proc = processes.start('wam_dmp_node', 'learner', ros_args=('-p', f'output_dir:={tmp_path / "episodes"}'))
-    client = LearnerClient(ros_node)
-    assert client.wait_ready(), processes.log(proc)
+    client = cell_client(('learn', 'cancel', 'status'))
+    assert client.wait_answering(client.clients, 30.0), processes.log(proc)
     yield client
     assert proc.poll() is None, f'the learner died:\n{processes.log(proc)}'
 
@@ -26,7 +24,7 @@ def learner(ros_node, processes, tmp_path):
 def test_graph_episode_equals_core_loop(learner):
     fields = dict(task='via_point', algorithm='reps', reduction='coordination', latent_dims=2,
                   num_updates=6, rollouts_per_update=20, seed=7)
-    response = learner.start(**fields)
+    response = learner.call('learn', **fields)
     assert response.accepted, response.message
     result = learner.wait_result(response.episode_id, 60.0)
     assert result.state == 'succeeded', result.message
@@ -58,46 +56,45 @@ def test_bad_requests_are_refused_and_the_node_keeps_serving(learner, tmp_path):
         'no task': dict(),
     }
     for label, fields in bad.items():
-        response = learner.start(**fields)
+        response = learner.call('learn', **fields)
         assert not response.accepted, label
         assert response.message, label
-    started = learner.start(task='via_point', num_updates=200, rollouts_per_update=1500, seed=1)
+    started = learner.call('learn', task='via_point', num_updates=200, rollouts_per_update=1500, seed=1)
     assert started.accepted, started.message
-    again = learner.start(task='via_point', num_updates=2)
+    again = learner.call('learn', task='via_point', num_updates=2)
     assert not again.accepted and 'running' in again.message
-    status = learner.call('status', GetEpisodeStatus.Request())
+    status = learner.call('status')
     assert status.found and status.progress.episode_id == started.episode_id
-    assert wait_until(lambda: len(learner.updates(started.episode_id)) >= 2, 30.0, learner.spin)
-    cancel = learner.call('cancel', CancelEpisode.Request())
+    assert wait_until(lambda: len(learner.updates(started.episode_id)) >= 2, 30.0, learner.spin_once)
+    cancel = learner.call('cancel')
     assert cancel.success
     seen_at_cancel = len(learner.updates(started.episode_id))
     result = learner.wait_result(started.episode_id, 30.0)
     # It stops within one batch: the update running when the cancel arrived (plus one in flight).
     assert result.state == 'cancelled' and result.updates_done <= seen_at_cancel + 2, \
         (result.updates_done, seen_at_cancel)
-    assert not learner.call('cancel', CancelEpisode.Request()).success
-    after = learner.start(task='via_point', num_updates=2, rollouts_per_update=10)
+    assert not learner.call('cancel').success
+    after = learner.call('learn', task='via_point', num_updates=2, rollouts_per_update=10)
     assert after.accepted, after.message
     assert learner.wait_result(after.episode_id, 30.0).state == 'succeeded'
 
 
-def test_result_is_latched_for_a_late_subscriber(ros_node, learner):
-    response = learner.start(task='via_point', num_updates=2, rollouts_per_update=10)
+def test_result_is_latched_for_a_late_subscriber(cell_client, learner):
+    response = learner.call('learn', task='via_point', num_updates=2, rollouts_per_update=10)
     assert response.accepted
     assert wait_until(lambda: any(p.state == 'succeeded' for p in learner.progress
-                                  if p.episode_id == response.episode_id), 30.0, learner.spin)
-    late = LearnerClient(ros_node, subscribe_result=False)
-    late.subscribe_result()
+                                  if p.episode_id == response.episode_id), 30.0, learner.spin_once)
+    late = cell_client(())
     assert late.wait_result(response.episode_id, 10.0).state == 'succeeded'
 
 
-def test_shutdown_during_an_episode_keeps_its_files(ros_node, processes, tmp_path):
+def test_shutdown_during_an_episode_keeps_its_files(cell_client, processes, tmp_path):
     proc = processes.start('wam_dmp_node', 'learner', ros_args=('-p', f'output_dir:={tmp_path}'))
-    client = LearnerClient(ros_node)
-    assert client.wait_ready(), processes.log(proc)
-    response = client.start(task='via_point', num_updates=100000, rollouts_per_update=30)
+    client = cell_client(('learn', 'cancel', 'status'))
+    assert client.wait_answering(client.clients, 30.0), processes.log(proc)
+    response = client.call('learn', task='via_point', num_updates=100000, rollouts_per_update=30)
     assert response.accepted, response.message
-    assert wait_until(lambda: len(client.updates(response.episode_id)) >= 3, 30.0, client.spin)
+    assert wait_until(lambda: len(client.updates(response.episode_id)) >= 3, 30.0, client.spin_once)
     assert processes.stop(proc) == 0, processes.log(proc)
     folder = tmp_path / response.episode_id
     result = json.loads((folder / 'result.json').read_text())

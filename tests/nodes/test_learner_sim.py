@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from demo_files import write_slow_demo
-from learner_client import LearnerClient
 from ros_harness import wait_until
 
 NAMES = {arm: [f'wam_j{i}' for i in range(1, 8)] for arm in ('left', 'right')}
@@ -17,7 +16,7 @@ TOPICS = {arm: f'/{arm}/wam/joint_states' for arm in ('left', 'right')}
 
 
 @pytest.fixture
-def cell(ros_node, processes, tmp_path):
+def cell(cell_client, processes, tmp_path):
     bridge = processes.start('wam_sim_bridge', 'sim_bridge')
     # File demonstrations are played three times slower than the tasks' 1 s synthetic ones (which exceed the
     # WAM velocity limits the bridge enforces) and resampled at 0.03 s: the same 100 samples per motion.
@@ -25,8 +24,8 @@ def cell(ros_node, processes, tmp_path):
         '-p', f'output_dir:={tmp_path / "episodes"}', '-p', 'execute_timeout:=20.0', '-p', 'demo_dt:=0.03',
         # Three busy processes on two cores: allow the bridge's joint_states a longer pause than a real driver.
         '-p', 'state_timeout:=5.0', '-p', 'use_sim_time:=true'))
-    learner = LearnerClient(ros_node)
-    assert learner.wait_ready(), processes.log(learner_proc)
+    learner = cell_client(('learn', 'cancel', 'status'))
+    assert learner.wait_answering(learner.clients, 30.0), processes.log(learner_proc)
     return learner, bridge, learner_proc
 
 
@@ -34,7 +33,7 @@ def test_sim_backend_episode(cell, processes, tmp_path):
     learner, bridge, learner_proc = cell
     demo = tmp_path / 'demo.mcap'
     write_slow_demo(demo, 'symmetric_via_points', stretch=3.0, topics=TOPICS, joint_names=NAMES)
-    response = learner.start(task='symmetric_via_points', demo_file=str(demo), reduction='symmetry',
+    response = learner.call('learn', task='symmetric_via_points', demo_file=str(demo), reduction='symmetry',
                              backend='sim', num_updates=2, rollouts_per_update=6, seed=3)
     assert response.accepted, response.message
     result = learner.wait_result(response.episode_id, 240.0)
@@ -51,7 +50,7 @@ def test_robot_backend_against_the_sim_bridge(cell, processes, tmp_path):
     learner, bridge, learner_proc = cell
     demo = tmp_path / 'demo.mcap'
     write_slow_demo(demo, 'via_point', stretch=4.0, topics={'left': TOPICS['left']}, joint_names=NAMES)
-    response = learner.start(task='via_point', demo_file=str(demo), backend='robot', num_updates=1,
+    response = learner.call('learn', task='via_point', demo_file=str(demo), backend='robot', num_updates=1,
                              rollouts_per_update=2, seed=4)
     assert response.accepted, response.message
     result = learner.wait_result(response.episode_id, 180.0)
@@ -63,10 +62,10 @@ def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, processes, t
     learner, bridge, learner_proc = cell
     demo = tmp_path / 'demo.mcap'
     write_slow_demo(demo, 'via_point', stretch=4.0, topics={'left': TOPICS['left']}, joint_names=NAMES)
-    response = learner.start(task='via_point', demo_file=str(demo), backend='sim', num_updates=12,
+    response = learner.call('learn', task='via_point', demo_file=str(demo), backend='sim', num_updates=12,
                              rollouts_per_update=4, seed=5)
     assert response.accepted, response.message
-    assert wait_until(lambda: len(learner.updates(response.episode_id)) >= 2, 120.0, learner.spin)
+    assert wait_until(lambda: len(learner.updates(response.episode_id)) >= 2, 120.0, learner.spin_once)
     bridge.send_signal(signal.SIGKILL)
     killed = time.monotonic()
     result = learner.wait_result(response.episode_id, 60.0)
@@ -79,9 +78,9 @@ def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, processes, t
     assert (folder / 'checkpoint.npz').is_file()
     # A killed process leaves no goodbye: wait until discovery has dropped it before its successor starts.
     gone = lambda: 'sim_bridge' not in {n for n, _ in learner.node.get_node_names_and_namespaces()}  # noqa: E731
-    assert wait_until(gone, 60.0, learner.spin), 'the killed bridge never left the graph'
+    assert wait_until(gone, 60.0, learner.spin_once), 'the killed bridge never left the graph'
     bridge = processes.start('wam_sim_bridge', 'sim_bridge')
-    resumed = learner.start(resume_from=str(folder), backend='sim')
+    resumed = learner.call('learn', resume_from=str(folder), backend='sim')
     assert resumed.accepted, resumed.message
     assert resumed.episode_id == response.episode_id
     final = learner.wait_result(resumed.episode_id, 400.0, seen=1)

@@ -1,4 +1,4 @@
-"""The sim_bridge node as a process: rate, command rejection (SPEC 11), rollouts service, shutdown."""
+"""The sim_bridge node as a process: rate, command rejection (docs/design.md §11), rollouts service, shutdown."""
 
 import signal
 import time

@@ -1,4 +1,4 @@
-"""URDF model vs DH kinematics, and the tracking controller (SPEC 3.1, 9.1)."""
+"""URDF model vs DH kinematics, and the tracking controller (docs/design.md §3.1, 9.1)."""
 
 import numpy as np
 import pytest

@@ -15,14 +15,12 @@ rclpy = pytest.importorskip("rclpy")
 from nav_msgs.msg import Path  # noqa: E402
 from rclpy.time import Time  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
 
-from ros_harness import wait_answering, wait_until  # noqa: E402
+from ros_harness import wait_until  # noqa: E402
 from wam_cell_description import kinematics as kin  # noqa: E402
-from wam_dmp_node.core.demo_sources import demonstration_from_samples  # noqa: E402
-from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters  # noqa: E402
-from wam_dmp_node.core.mcap_io import read_messages  # noqa: E402
-from wam_learning_msgs.srv import StartRecording  # noqa: E402
+from wam_dmp_node.core.files.demo_sources import demonstration_from_samples  # noqa: E402
+from wam_dmp_node.core.learning.parameters import config_with_defaults, fit_parameters  # noqa: E402
+from wam_dmp_node.core.files.mcap_reader import read_messages  # noqa: E402
 from wam_sim_bridge.core.teacher import MirrorPath  # noqa: E402
 
 ARMS = ("left", "right")
@@ -30,7 +28,7 @@ DURATION, SETTLE, DT = 3.0, 0.5, 0.002
 TEACHER_ARGS = ("-p", f"duration:={DURATION}", "-p", f"settle_time:={SETTLE}", "-p", "prepare_speed_fraction:=0.6")
 
 
-def _record(ros_node, processes, folder, label: str) -> tuple[float, dict]:
+def _record(ros_node, cell_client, processes, folder, label: str) -> tuple[float, dict]:
     """One demonstration: (path start in sim time, arm -> recording file of it)."""
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
     bridge = processes.start("wam_sim_bridge", "sim_bridge")
@@ -40,28 +38,22 @@ def _record(ros_node, processes, folder, label: str) -> tuple[float, dict]:
     subs = [ros_node.create_subscription(JointState, f"/{a}/wam/joint_states",
                                          lambda m, a=a: states.__setitem__(a, m), 10) for a in ARMS]
     subs.append(ros_node.create_subscription(Path, "/left/wam/teacher_path", paths.append, 10))
-    start = ros_node.create_client(StartRecording, "/recorder/start")
-    stop = ros_node.create_client(Trigger, "/recorder/stop")
+    client = cell_client(("record", "stop"))
     try:
         assert wait_until(lambda: len(states) == 2, 60.0, spin), processes.log(bridge)
-        # Refused requests (the folder exists, nothing is recording) show both services answer.
-        assert wait_answering(start, StartRecording.Request(path=str(folder)), 60.0, spin), processes.log(recorder)
-        assert wait_answering(stop, Trigger.Request(), 60.0, spin), processes.log(recorder)
+        assert client.wait_answering(client.clients, 60.0), processes.log(recorder)
         demo = folder / f"{label}.mcap"
-        future = start.call_async(StartRecording.Request(path=str(demo), topics=[f"/{a}/wam/joint_states" for a in ARMS]))
-        assert wait_until(future.done, 30.0, spin) and future.result().success, processes.log(recorder)
+        started = client.call("record", 30.0, path=str(demo), topics=[f"/{a}/wam/joint_states" for a in ARMS])
+        assert started.success, processes.log(recorder)
         teacher = processes.start("wam_sim_bridge", "virtual_teacher", ros_args=TEACHER_ARGS)
         assert wait_until(lambda: teacher.poll() is not None, 180.0, spin), processes.log(teacher)
         assert teacher.returncode == 0, processes.log(teacher)
-        future = stop.call_async(Trigger.Request())
-        assert wait_until(future.done, 30.0, spin) and future.result().success, processes.log(recorder)
+        assert client.call("stop", 30.0).success, processes.log(recorder)
         assert wait_until(lambda: bool(paths), 5.0, spin)
         t0 = Time.from_msg(paths[-1].poses[0].header.stamp).nanoseconds * 1e-9
     finally:
         for sub in subs:
             ros_node.destroy_subscription(sub)
-        ros_node.destroy_client(start)
-        ros_node.destroy_client(stop)
         for proc in (recorder, bridge):
             assert processes.stop(proc) == 0, processes.log(proc)
     return t0, demo
@@ -90,11 +82,11 @@ def _flange_ticks(guided: dict) -> dict:
     return {arm: dict(zip(ticks, kin.flange_positions(q, cell.base(arm)))) for arm, (ticks, q, _) in guided.items()}
 
 
-def test_demonstration_is_the_same_under_two_cpu_hogs(ros_node, processes, tmp_path):
-    quiet_t0, quiet = _record(ros_node, processes, tmp_path, "quiet")
+def test_demonstration_is_the_same_under_two_cpu_hogs(ros_node, cell_client, processes, tmp_path):
+    quiet_t0, quiet = _record(ros_node, cell_client, processes, tmp_path, "quiet")
     hogs = [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(2)]
     try:
-        loaded_t0, loaded = _record(ros_node, processes, tmp_path, "loaded")
+        loaded_t0, loaded = _record(ros_node, cell_client, processes, tmp_path, "loaded")
     finally:
         for hog in hogs:
             hog.send_signal(signal.SIGKILL)

@@ -1,4 +1,4 @@
-"""Trajectory command validation (SPEC 11), core function."""
+"""Trajectory command validation (docs/design.md §11), core function."""
 
 import numpy as np
 import pytest

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from wam_bringup.profiles import NodeSpec, Profile, available_profiles, load_profile, parse_override
 
@@ -32,10 +33,12 @@ STOP_TIMEOUT = 10.0
 
 def find_executable(package: str, executable: str) -> Path:
     """Where `ros2 run package executable` finds it: <prefix>/lib/<package>/<executable>."""
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        path = Path(prefix) / 'lib' / package / executable
-        if path.is_file() and os.access(path, os.X_OK):
-            return path
+    try:
+        path = Path(get_package_prefix(package)) / 'lib' / package / executable
+    except PackageNotFoundError:
+        path = None
+    if path is not None and path.is_file() and os.access(path, os.X_OK):
+        return path
     raise FileNotFoundError(f'executable {executable!r} of package {package!r} not found on AMENT_PREFIX_PATH '
                             '(source ros_ws/install/setup.bash)')
 

@@ -1,4 +1,4 @@
-"""`make demo`: the whole pipeline on the simulated cell, end to end (SPEC 13).
+"""`make demo`: the whole pipeline on the simulated cell, end to end (docs/design.md §13).
 
 1. start the `sim` profile headless (sim bridge, dmp, learner, recorder);
 2. the virtual teacher guides both arms in free drive along a two-hand lift, mirror
@@ -23,6 +23,10 @@ from pathlib import Path
 
 import numpy as np
 from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import ARMS
+from wam_learning_msgs.msg import EpisodeProgress
+
+from wam_bringup.cell_client import CellClient
 
 TEACHER = {  # the symmetric_via_points demonstration's left-hand lift, played by a person's hands
     'left_start': [0.246, 0.55, -0.05], 'left_end': [0.211, 0.579, 0.413], 'arc_height': 0.03,
@@ -39,107 +43,54 @@ def log(message: str) -> None:
     print(f'[demo {time.strftime("%H:%M:%S")}] {message}', flush=True)
 
 
-class DemoClient:
-    """A node that calls the graph's services and follows the learner's progress."""
+class DemoWatch:
+    """What the demo watches besides the services: joint_states flowing, the teacher guiding."""
 
-    def __init__(self) -> None:
-        import rclpy
-        from nav_msgs.msg import Path
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    def __init__(self, client: CellClient) -> None:
+        from nav_msgs.msg import Path as PathMsg
         from sensor_msgs.msg import JointState
-        from std_srvs.srv import Trigger
-        from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
-        from wam_learning_msgs.srv import FitDemonstration, StartEpisode, StartRecording
 
-        rclpy.init()
-        self.node = rclpy.create_node('demo_client')
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.results: dict[str, object] = {}
-        self.states: dict[str, int] = {'left': 0, 'right': 0}
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.node.create_subscription(EpisodeProgress, '/learner/progress', self._progress, 100)
-        self.node.create_subscription(EpisodeResult, '/learner/episode_result',
-                                      lambda msg: self.results.__setitem__(msg.episode_id, msg), latched)
+        self.states = {arm: 0 for arm in ARMS}
         self.guiding = False
-        self.node.create_subscription(Path, driver.topic('left', driver.TEACHER_PATH),
-                                      lambda _msg: setattr(self, 'guiding', True), 10)
-        for arm in self.states:
-            self.node.create_subscription(JointState, driver.topic(arm, driver.JOINT_STATES),
-                                          lambda _msg, arm=arm: self.states.__setitem__(arm, self.states[arm] + 1), 10)
-        self.clients = {
-            'record': self.node.create_client(StartRecording, '/recorder/start'),
-            'stop': self.node.create_client(Trigger, '/recorder/stop'),
-            'fit': self.node.create_client(FitDemonstration, '/dmp/fit_demonstration'),
-            'learn': self.node.create_client(StartEpisode, '/learner/start_episode'),
-        }
-        self.types = {'record': StartRecording, 'stop': Trigger, 'fit': FitDemonstration, 'learn': StartEpisode}
+        client.node.create_subscription(PathMsg, driver.topic('left', driver.TEACHER_PATH),
+                                        lambda _msg: setattr(self, 'guiding', True), 10)
+        for arm in ARMS:
+            client.node.create_subscription(JointState, driver.topic(arm, driver.JOINT_STATES),
+                                            lambda _msg, arm=arm: self.states.__setitem__(arm, self.states[arm] + 1),
+                                            10)
+        client.node.create_subscription(EpisodeProgress, '/learner/progress', self._progress, 100)
 
-    def _progress(self, msg) -> None:
+    @staticmethod
+    def _progress(msg) -> None:
         if msg.update > 0 and msg.state == 'running':
             log(f'  update {msg.update:3d}/{msg.num_updates}: reward of the mean {msg.mean_reward:+.5f}, '
                 f'samples {msg.sample_reward_mean:+.4f} ± {msg.sample_reward_std:.4f}, '
                 f'{msg.rejected_rollouts} rejected, eta {msg.eta:.3g}')
 
-    def spin_until(self, predicate, timeout: float, what: str, alive=lambda: True) -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise RuntimeError(f'timed out after {timeout:.0f} s waiting for {what}')
-            if not alive():
-                raise RuntimeError(f'a node of the cell died while waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.1)
 
-    def probe(self, existing_file: Path) -> None:
-        """Make sure each service answers this client: a reply can be lost while discovery still
-        matches the server's reply writer, so first send requests that are refused (changing
-        nothing) until each is answered."""
-        refused = {'record': {'path': str(existing_file)}, 'stop': {}, 'fit': {}, 'learn': {}}
-        for kind, fields in refused.items():
-            for _ in range(5):
-                future = self.clients[kind].call_async(self.types[kind].Request(**fields))
-                deadline = time.monotonic() + 5.0
-                while not future.done() and time.monotonic() < deadline:
-                    self.executor.spin_once(timeout_sec=0.1)
-                if future.done():
-                    break
-                self.clients[kind].remove_pending_request(future)
-            else:
-                raise RuntimeError(f'{self.clients[kind].srv_name} does not answer')
-
-    def call(self, kind: str, timeout: float = 60.0, **fields):
-        request = self.types[kind].Request(**fields)
-        future = self.clients[kind].call_async(request)
-        self.spin_until(future.done, timeout, f'{self.clients[kind].srv_name}')
-        return future.result()
-
-    def close(self) -> None:
-        import rclpy
-
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown()
+def wait(client: CellClient, predicate, timeout: float, what: str, alive) -> None:
+    """client.wait_until, failing the demo with what it waited for."""
+    if not client.wait_until(predicate, timeout, what, alive):
+        raise RuntimeError(f'{"a node of the cell died" if not alive() else f"timed out after {timeout:.0f} s"} '
+                           f'waiting for {what}')
 
 
 def flange_paths(demo_file: Path) -> tuple[np.ndarray, np.ndarray]:
-    from wam_dmp_node.core.demo_sources import load_mcap_demonstrations
+    from wam_dmp_node.core.files.demo_sources import load_mcap_demonstrations
     from wam_cell_description.kinematics import Cell, flange_positions
 
     demos = load_mcap_demonstrations(demo_file, driver.topics(driver.JOINT_STATES), 0.01)
     cell = Cell()
-    return tuple(flange_positions(demos[a].positions, base=cell.base(a)) for a in ('left', 'right'))
+    return tuple(flange_positions(demos[a].positions, base=cell.base(a)) for a in ARMS)
 
 
-def learn(client: DemoClient, demo_file: Path, reduction: str, backend: str, budget: dict, alive) -> object:
+def learn(client: CellClient, demo_file: Path, reduction: str, backend: str, budget: dict, alive) -> object:
     response = client.call('learn', task='symmetric_via_points', demo_file=str(demo_file), algorithm='reps',
                            reduction=reduction, backend=backend, seed=1, **budget)
     if not response.accepted:
         raise RuntimeError(f'/learner/start_episode refused {reduction}: {response.message}')
     log(f'episode {response.episode_id}: {response.message}')
-    client.spin_until(lambda: response.episode_id in client.results, 1800.0, f'episode {reduction}', alive)
-    result = client.results[response.episode_id]
+    result = client.wait_result(response.episode_id, 1800.0, alive=alive)
     log(f'  {result.state}: reward of the mean {result.initial_reward:+.5f} -> {result.final_reward:+.5f} '
         f'after {result.rollouts_done} rollouts')
     if result.state != 'succeeded':
@@ -150,9 +101,9 @@ def learn(client: DemoClient, demo_file: Path, reduction: str, backend: str, bud
 def run(out: Path) -> int:
     from wam_bringup.cell import Cell, find_executable
     from wam_bringup.profiles import load_profile
-    from wam_dmp_node.core.curves import plot_learning_curves, read_csv
-    from wam_dmp_node.core.symmetry import choose_variety, fit_all
-    from wam_dmp_node.core.symmetry_plot import plot_symmetry
+    from wam_dmp_node.core.plots.curves import plot_learning_curves, read_csv
+    from wam_dmp_node.core.learning.symmetry import choose_variety, fit_all
+    from wam_dmp_node.core.plots.symmetry_plot import plot_symmetry
 
     started = time.monotonic()
     out.mkdir(parents=True, exist_ok=True)
@@ -166,13 +117,14 @@ def run(out: Path) -> int:
     cell = Cell(profile, log_dir=out / 'logs')
     log(f'starting the sim cell ({", ".join(s.name for s in cell.specs)}); node logs in {out / "logs"}')
     cell.start()
-    client = DemoClient()
+    client = CellClient(kinds=('record', 'stop', 'fit', 'learn'))
+    watch = DemoWatch(client)
     teacher = None
     alive = lambda: not cell.dead()  # noqa: E731
     try:
-        client.spin_until(lambda: all(c.service_is_ready() for c in client.clients.values())
-                          and min(client.states.values()) > 100, 90.0, 'the cell to come up', alive)
-        client.probe(out / 'logs' / 'sim_bridge.log')
+        wait(client, lambda: min(watch.states.values()) > 100, 90.0, 'joint_states of both arms', alive)
+        if not client.wait_answering(client.clients, 90.0):
+            raise RuntimeError('the services of the cell do not answer')
         log('cell up: joint_states flowing for both arms, services answering')
         cmd = [str(find_executable('wam_sim_bridge', 'virtual_teacher')), '--ros-args']
         for key, value in TEACHER.items():
@@ -182,19 +134,19 @@ def run(out: Path) -> int:
         log('the virtual teacher moves both arms to the start of its path, then lets them go in free drive')
         teacher_alive = lambda: alive() and teacher.poll() is None  # noqa: E731
         # The demonstration is the guided motion: recording starts with the teacher's first push.
-        client.spin_until(lambda: client.guiding, 120.0, 'the teacher to start guiding', teacher_alive)
+        wait(client, lambda: watch.guiding, 120.0, 'the teacher to start guiding', teacher_alive)
         response = client.call('record', path=str(demo_file))
         if not response.success:
             raise RuntimeError(f'recorder refused: {response.message}')
         log(f'recording {response.path} while the teacher guides both hands')
-        client.spin_until(lambda: teacher.poll() is not None, TEACHER['duration'] + 60.0, 'the teacher', alive)
+        wait(client, lambda: teacher.poll() is not None, TEACHER['duration'] + 60.0, 'the teacher', alive)
         if teacher.returncode != 0:
             raise RuntimeError(f'virtual teacher failed (exit {teacher.returncode}); see logs/virtual_teacher.log')
         stop = client.call('stop')
         log(f'demonstration recorded: {stop.message}')
 
         fits = {}
-        for arm in ('left', 'right'):
+        for arm in ARMS:
             fit = client.call('fit', mcap_file=str(demo_file), topic=driver.topic(arm, driver.JOINT_STATES),
                               dt=TEACHER['duration'] / SAMPLES)
             if not fit.success:
@@ -280,7 +232,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return run(args.out.resolve())
-    except (RuntimeError, ValueError) as error:
+    except (RuntimeError, TimeoutError, ValueError) as error:
         log(f'FAILED: {error}')
         return 1
 

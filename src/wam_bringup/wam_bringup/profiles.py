@@ -15,12 +15,12 @@ graph. Layout:
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
 PACKAGE = 'wam_bringup'
 
@@ -52,11 +52,10 @@ class Profile:
 
 def share_dir() -> Path:
     """share/wam_bringup of the installed package (the source tree when not installed)."""
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        candidate = Path(prefix) / 'share' / PACKAGE
-        if (candidate / 'config').is_dir():
-            return candidate
-    return Path(__file__).resolve().parents[1]
+    try:
+        return Path(get_package_share_directory(PACKAGE))
+    except PackageNotFoundError:
+        return Path(__file__).resolve().parents[1]
 
 
 def profile_path(profile: str) -> Path:

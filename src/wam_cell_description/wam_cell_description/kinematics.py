@@ -1,4 +1,4 @@
-"""Barrett WAM 7-DOF kinematics and the two-arm cell (SPEC 3).
+"""Barrett WAM 7-DOF kinematics and the two-arm cell (docs/design.md §3).
 
 Standard DH model of the thesis's appendix ``WAM`` script (= the WAM manual
 table), batched over any leading dimensions, plus damped least-squares
@@ -15,7 +15,7 @@ import numpy as np
 ARMS: tuple[str, str] = ("left", "right")  # the world frame is the left arm's base frame
 JOINT_NAMES: tuple[str, ...] = tuple(f"wam_j{i}" for i in range(1, 8))
 
-# SPEC 3.1 DH table: A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
+# docs/design.md §3.1 DH table: A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
 DH_ALPHA = np.array([-np.pi / 2, np.pi / 2, -np.pi / 2, np.pi / 2, -np.pi / 2, np.pi / 2, 0.0])
 DH_A = np.array([0.0, 0.0, 0.045, -0.045, 0.0, 0.0, 0.0])
 DH_D = np.array([0.0, 0.0, 0.55, 0.0, 0.3, 0.0, 0.06])
@@ -79,7 +79,7 @@ def _as_base(base: np.ndarray | None) -> np.ndarray:
 
 
 def _dh_matrices(q: np.ndarray) -> np.ndarray:
-    """Per-joint DH transforms A_i (SPEC 3.1), shape (..., 7, 4, 4)."""
+    """Per-joint DH transforms A_i (docs/design.md §3.1), shape (..., 7, 4, 4)."""
     cq, sq = np.cos(q), np.sin(q)
     A = np.zeros(q.shape + (4, 4))
     A[..., 0, 0] = cq
@@ -98,7 +98,7 @@ def _dh_matrices(q: np.ndarray) -> np.ndarray:
 
 
 def link_transforms(q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
-    """Cumulative transforms base -> frame i, i = 1..7 (SPEC 3.1), shape (..., 7, 4, 4)."""
+    """Cumulative transforms base -> frame i, i = 1..7 (docs/design.md §3.1), shape (..., 7, 4, 4)."""
     q = _as_q(q)
     A = _dh_matrices(q)
     T = np.empty_like(A)
@@ -109,7 +109,7 @@ def link_transforms(q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray
 
 
 def forward_kinematics(q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
-    """Flange pose (SPEC 3.1; thesis ``fkine``), shape (..., 4, 4)."""
+    """Flange pose (docs/design.md §3.1; thesis ``fkine``), shape (..., 4, 4)."""
     return link_transforms(q, base)[..., 6, :, :]
 
 
@@ -292,7 +292,7 @@ def ik_path(
     null_gain: float = 0.1,
     stop_on_failure: bool = False,
 ) -> tuple[np.ndarray, bool | np.ndarray, float | np.ndarray]:
-    """IK along a Cartesian path, each step warm-started from the previous one (SPEC 7.3).
+    """IK along a Cartesian path, each step warm-started from the previous one (docs/design.md §7.3).
 
     ``targets`` (Nt, 3) or a batch (..., Nt, 3); ``q_init`` (7,) or (..., 7);
     ``q_rest`` None, (7,), (Nt, 7) or (..., Nt, 7): the null-space posture
@@ -343,7 +343,7 @@ def _rot_z(theta: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Cell:
-    """Two-arm cell of SPEC 3.2 (thesis ``change_ref``): world = left base frame."""
+    """Two-arm cell of docs/design.md §3.2 (thesis ``change_ref``): world = left base frame."""
 
     l1: float = 0.985
     l2: float = 0.0
@@ -393,7 +393,7 @@ class Cell:
 
 
 def mirror_joint_map(q: np.ndarray, cell: Cell | None = None) -> np.ndarray:
-    """Joint-space mirror of SPEC 3.2: q_R = (pi - q1, q2, -q3, q4, -q5, q6, -q7).
+    """Joint-space mirror of docs/design.md §3.2: q_R = (pi - q1, q2, -q3, q4, -q5, q6, -q7).
 
     Puts the right flange at the reflection of the left flange through the
     cell's symmetry plane. For a cell whose bisector normal lies at yaw phi and

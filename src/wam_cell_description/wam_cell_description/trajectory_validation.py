@@ -1,4 +1,4 @@
-"""Validation of joint trajectory commands before execution (SPEC 11).
+"""Validation of joint trajectory commands before execution (docs/design.md §11).
 
 Shared by the sim bridge and the learner's robot backend. ROS-free: it works
 on the fields of a trajectory_msgs/JointTrajectory already unpacked into
@@ -9,7 +9,7 @@ position is outside the joint limits; a velocity is over the limit (given, or
 implied by consecutive positions); or the first point is too far from the
 measured pose (the caller must move to the start first). Checks follow the
 order of joint_trajectory_controller's ``validate_trajectory_msg`` and OWD's
-``AddTrajectory`` (reference/reliability.md 1.1, 3.3).
+``AddTrajectory`` (docs/design.md §11).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def validate_trajectory(
     velocity_limits: np.ndarray = kin.VELOCITY_LIMITS,
     start_tolerance: float = DEFAULT_START_TOLERANCE,
 ) -> ValidTrajectory:
-    """Check a command (SPEC 11) and return it reordered to ``expected_names``.
+    """Check a command (docs/design.md §11) and return it reordered to ``expected_names``.
 
     ``times`` are the points' time_from_start in seconds; ``velocities`` and
     ``accelerations`` are per-point lists, each all empty (absent) or all of

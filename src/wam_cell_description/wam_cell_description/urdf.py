@@ -1,11 +1,11 @@
-"""WAM 7-DOF URDF generated from the DH table and inertial parameters (SPEC 3.1).
+"""WAM 7-DOF URDF generated from the DH table and inertial parameters (docs/design.md §3.1).
 
 URDF link ``wam_link{i}`` is the DH frame i-1 rotated by q_i about its z axis,
 so joint i+1 sits at the fixed part Tz(d_i) Tx(a_i) Rx(alpha_i) of the DH
 transform A_i, and the ``wam_flange`` link (fixed joint) is exactly DH frame 7.
 The base link is DH frame 0 (the shoulder, where the J1/J2 axes meet); the
 mounting housing reaches 0.346 m below it as in the public WAM models
-(reference/wam_drivers.md 2.4).
+(docs/design.md §3.3).
 """
 
 from __future__ import annotations
@@ -14,8 +14,7 @@ import numpy as np
 from . import kinematics as kin
 
 # Continuous joint torque (Nm) = motor continuous torque x transmission ratio,
-# derived in reference/wam_drivers.md 2.3 (J2/J3 and J5/J6 share differentials;
-# each is given its own bound).
+# docs/design.md §3.3 (J2/J3 and J5/J6 share differentials; each is given its own bound).
 EFFORT_LIMITS = np.array([62.6, 84.0, 50.0, 26.8, 6.9, 6.9, 1.36])
 # libbarrett wam7w.conf joint_position_control.control_signal_limit (Nm): the
 # saturation of the feedback part of the controller.
@@ -98,7 +97,7 @@ def _shape_xml(origin: str, geometry: str, material: str, rgba: str) -> str:
 def wam_urdf(name: str = "wam") -> str:
     """URDF text of one WAM: links ``wam_base``, ``wam_link1..7``, ``wam_flange``; joints ``wam_j1..7``.
 
-    Joint limits are the WAM manual's (SPEC 3.1), velocity limits the
+    Joint limits are the WAM manual's (docs/design.md §3.1), velocity limits the
     practical ones, effort limits EFFORT_LIMITS. Joint damping and friction
     are zero so the model matches its own inverse dynamics.
     """

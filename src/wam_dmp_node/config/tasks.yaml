@@ -1,10 +1,10 @@
-# Learning tasks (SPEC 8): learning defaults and reward parameters per task.
+# Learning tasks (docs/design.md §8): learning defaults and reward parameters per task.
 #
 # `defaults` applies to every task; a task's own `defaults` block overrides it.
 # A zero/empty field of a StartEpisode request (or `wam-learn` option) falls
 # back to these values. Time steps are 0-based sample indices into the
 # demonstration (the thesis code's MATLAB row n is step n - 1 here).
-# Positions are metres in the world frame (= left arm base, SPEC 3.2), joints
+# Positions are metres in the world frame (= left arm base, docs/design.md §3.2), joints
 # in radians. A `demo` of start/goal/duration/dt is the thesis's min-jerk motion;
 # optional per-joint `windows` (7 x [start, end] fractions of the motion time)
 # and `bumps` (7 excursion heights, rad) give joints different smooth profiles
@@ -20,10 +20,10 @@ defaults:
   alpha_z: 12.0               # thesis main script
   beta_z: 3.0                 # alpha_z / 4, critically damped
   alpha_x: 2.5                # thesis main script
-  regularization: 0.1         # Tikhonov lambda of the weight fit (SPEC 4.3)
+  regularization: 0.1         # Tikhonov lambda of the weight fit (docs/design.md §4.3)
   latent_dims: 2              # r of the coordination matrix (reduction 'coordination')
-  leader_latent_dims: 2       # r_l of the leader arm (reduction 'symmetry', SPEC 7.3)
-  sigma_f_sq: 100.0           # exploration outside span(Omega), SPEC 6 (eq 43)
+  leader_latent_dims: 2       # r_l of the leader arm (reduction 'symmetry', docs/design.md §7.3)
+  sigma_f_sq: 100.0           # exploration outside span(Omega), docs/design.md §6 (eq 43)
   sigma_f_decay: 0.9          # sigma_f^2 multiplied by this every update
   center_forcing: false       # (44) centring before the SVD; thesis code: off
   wmlps_beta: 1.0             # WMLPS d_k = exp(beta (R_k - max R)), thesis exp(R_k)
@@ -36,7 +36,7 @@ tasks:
       step t1 with small accelerations (thesis section 4, eq 39).
     arms: [left]
     # latent_dims 2: the via-point offsets differ per joint while the demo
-    # moves all joints alike, so r = 1 cannot reach it (SPEC 6).
+    # moves all joints alike, so r = 1 cannot reach it (docs/design.md §6).
     params:
       via_point: [0.4, 0.7, 0.5, 0.45, 0.3, 0.6, 0.55]   # thesis Q1
       via_step: 49                # thesis t1 = 50 (MATLAB row 50, t = 0.49 s)
@@ -125,7 +125,7 @@ tasks:
     description: >-
       Two hands carrying a box: both flanges pass through via-points that are
       mirror images through the cell's symmetry plane x = l1/2, with an
-      acceleration penalty (SPEC 8). The showcase for symmetric learning (SPEC 7.3).
+      acceleration penalty (docs/design.md §8). The showcase for symmetric learning (docs/design.md §7.3).
     arms: [left, right]
     defaults:
       rollouts_per_update: 72     # thesis bimanual script: Nk = Nf*d + 2, same for every method

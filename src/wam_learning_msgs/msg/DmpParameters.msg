@@ -1,4 +1,4 @@
-# DMP parameters of one arm (or any stacked set of joints), SPEC 4 and 6.
+# DMP parameters of one arm (or any stacked set of joints), docs/design.md §4 and §6.
 # The weights stack the joints in blocks: weights[j * num_basis + i] = w_{i,j} (thesis 34-35).
 
 string[] joint_names           # the d joints, in block order of the weights

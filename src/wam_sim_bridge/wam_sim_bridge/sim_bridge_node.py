@@ -1,10 +1,10 @@
-"""The ``sim_bridge`` node: two WAMs in PyBullet behind the WAM driver interface (SPEC 9.1, 9.2).
+"""The ``sim_bridge`` node: two WAMs in PyBullet behind the WAM driver interface (docs/design.md §9.1, 9.2).
 
 Per arm, in namespace ``<ns>`` (default ``/left/wam`` and ``/right/wam``):
   joint_states  sensor_msgs/JointState  wam_j1..wam_j7, position, velocity, effort (commanded torque)
   pose          geometry_msgs/PoseStamped  flange pose in the world (= left base) frame
   move_is_done  std_msgs/Bool          false while a trajectory or go_home runs (published at status_rate)
-  joint_trajectory  trajectory_msgs/JointTrajectory  command; validated (SPEC 11), rejections logged
+  joint_trajectory  trajectory_msgs/JointTrajectory  command; validated (docs/design.md §11), rejections logged
   teacher_path      nav_msgs/Path  a teaching hand's path (virtual teacher): flange targets in the
                     world frame with sim-time stamps; every control tick the physics pulls the
                     flange toward the path at that tick's sim time with a hand's spring-damper
@@ -34,12 +34,12 @@ from __future__ import annotations
 import math
 import sys
 import threading
+from functools import partial
 import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -50,6 +50,7 @@ from wam_cell_description import kinematics as kin
 from wam_cell_description.trajectory_validation import TrajectoryRejected, validate_trajectory
 from wam_cell_description.ros.conversions import path_arrays, trajectory_fields, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.parameters import declare, declare_cell
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
 
@@ -98,39 +99,37 @@ class SimBridgeNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_bridge")
-        p = self._param
-        self.arm_names = list(p("arms", list(ARMS), "arms in the cell, names from core.world.ARMS"))
+        p = partial(declare, self)
+        self.arm_names = list(p("arms", list(ARMS), "arms in the cell (left, right or both)"))
         namespaces = list(p("namespaces", [driver.namespace(a) for a in self.arm_names], "driver namespace of each arm"))
-        self.rate = float(p("publish_rate", 500.0, "control and joint_states/pose publish rate (Hz)"))
-        physics_rate = float(p("physics_rate", 1000.0, "physics step rate (Hz), >= publish_rate"))
+        self.rate = float(p("publish_rate", 500.0, "control and joint_states/pose publish rate (Hz)", low=10.0, high=2000.0))
+        physics_rate = float(p("physics_rate", 1000.0, "physics step rate (Hz), >= publish_rate", low=10.0, high=10000.0))
         self.use_sim_clock = bool(p("use_sim_clock", True, "stamp with simulation time and publish /clock"))
-        clock_rate = float(p("clock_rate", 100.0, "/clock publish rate (Hz), at most publish_rate"))
+        clock_rate = float(p("clock_rate", 100.0, "/clock publish rate (Hz), at most publish_rate", low=1.0, high=2000.0))
         gui = bool(p("gui", False, "open the PyBullet GUI"))
-        cell = kin.Cell(
-            l1=float(p("cell_l1", 0.985, "right base x in the left base frame (m), SPEC 3.2")),
-            l2=float(p("cell_l2", 0.0, "right base y in the left base frame (m)")),
-            l3=float(p("cell_l3", 0.0, "right base z in the left base frame (m)")),
-            theta=float(p("cell_theta", 0.0, "right base rotation about z (rad)")),
-        )
+        cell = declare_cell(self)
         initial = [float(x) for x in p(
             "initial_positions", default_start().tolist(), "start joint positions (rad): 7, or 7 per arm"
         )]
         self.start_tolerance = float(p(
-            "start_tolerance", 0.05, "largest joint gap between measured pose and first trajectory point (rad)"
+            "start_tolerance", 0.05, "largest joint gap between measured pose and first trajectory point (rad)",
+            low=0.0, high=1.0,
         ))
         self.home_speed = float(p(
-            "home_speed_fraction", 0.5, "go_home peak joint speed as a fraction of the velocity limits"
+            "home_speed_fraction", 0.5, "go_home peak joint speed as a fraction of the velocity limits",
+            low=0.01, high=1.0,
         ))
-        status_rate = float(p("status_rate", 50.0, "move_is_done publish rate (Hz)"))
+        status_rate = float(p("status_rate", 50.0, "move_is_done publish rate (Hz)", low=1.0, high=2000.0))
         force_timeout = float(p(
-            "teacher_force_timeout", 0.1, "a teacher wrench is applied this long after its message (s, sim time)"
+            "teacher_force_timeout", 0.1, "a teacher wrench is applied this long after its message (s, sim time)",
+            low=0.001, high=10.0,
         ))
-        self.max_force = float(p("teacher_max_force", 300.0, "teacher force norm is clipped to this (N)"))
-        hand_stiffness = float(p("teacher_stiffness", 1000.0, "teaching hand spring toward teacher_path (N/m)"))
-        hand_damping = float(p("teacher_damping", 40.0, "teaching hand damper toward the path velocity (N s/m)"))
-        max_lag = float(p("max_lag", 0.05, "a loop further behind its wall schedule re-anchors it (s)"))
-        priority = int(p("realtime_priority", 0, "SCHED_FIFO priority of the physics loop (1-99); 0: normal"))
-        self.rollout_timeout = float(p("rollout_timeout", 600.0, "longest wait for one execute_rollouts batch (s)"))
+        self.max_force = float(p("teacher_max_force", 300.0, "teacher force norm is clipped to this (N)", low=0.0, high=2000.0))
+        hand_stiffness = float(p("teacher_stiffness", 1000.0, "teaching hand spring toward teacher_path (N/m)", low=0.0, high=1e5))
+        hand_damping = float(p("teacher_damping", 40.0, "teaching hand damper toward the path velocity (N s/m)", low=0.0, high=1e4))
+        max_lag = float(p("max_lag", 0.05, "a loop further behind its wall schedule re-anchors it (s)", low=0.002, high=10.0))
+        priority = int(p("realtime_priority", 0, "SCHED_FIFO priority of the physics loop (1-99); 0: normal", low=0, high=99))
+        self.rollout_timeout = float(p("rollout_timeout", 600.0, "longest wait for one execute_rollouts batch (s)", low=1.0, high=86400.0))
         use_worker = bool(p(
             "rollout_worker_process", True, "run batch rollouts in a child process (false: in this process)"
         ))
@@ -215,9 +214,6 @@ class SimBridgeNode(Node):
             ExecuteRollouts, "/sim_bridge/execute_rollouts", self._execute_rollouts, callback_group=self._rollout_group
         )
         self.create_timer(0.5, self._watch_loop, callback_group=cbg)
-
-    def _param(self, name: str, default, description: str):
-        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
     def _watch_loop(self) -> None:
         if self.exit_code is None and not self._loop.alive():

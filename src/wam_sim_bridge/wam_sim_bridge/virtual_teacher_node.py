@@ -20,11 +20,11 @@ from __future__ import annotations
 import math
 import sys
 import threading
+from functools import partial
 import time
 
 import numpy as np
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -37,6 +37,7 @@ from wam_cell_description import kinematics as kin
 from wam_cell_description.trajectory_validation import measured_start
 from wam_cell_description.ros.conversions import joint_state_arrays, path_msg, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.parameters import declare, declare_cell
 
 from wam_cell_description.motion import min_jerk_move
 
@@ -56,32 +57,28 @@ class VirtualTeacherNode(Node):
         super().__init__("virtual_teacher")
         # The hand path is stamped in the bridge's simulated time.
         self.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-        p = self._param
+        p = partial(declare, self)
         namespaces = list(p("namespaces", [driver.namespace(a) for a in ARMS], "driver namespaces of the left and right arm"))
-        cell = kin.Cell(
-            l1=float(p("cell_l1", 0.985, "right base x in the left base frame (m), SPEC 3.2")),
-            l2=float(p("cell_l2", 0.0, "right base y in the left base frame (m)")),
-            l3=float(p("cell_l3", 0.0, "right base z in the left base frame (m)")),
-            theta=float(p("cell_theta", 0.0, "right base rotation about z (rad)")),
-        )
+        cell = declare_cell(self)
         self.path = MirrorPath(
             left_start=np.array(p("left_start", [0.2, 0.5, 0.05], "left hand path start, world frame (m)"), float),
             left_end=np.array(p("left_end", [0.36, 0.6, 0.3], "left hand path end, world frame (m)"), float),
-            arc_height=float(p("arc_height", 0.12, "height of the vertical arc over the straight line (m)")),
-            duration=float(p("duration", 6.0, "time to guide the hands along the path (s, sim time)")),
+            arc_height=float(p("arc_height", 0.12, "height of the vertical arc over the straight line (m)", low=-1.0, high=1.0)),
+            duration=float(p("duration", 6.0, "time to guide the hands along the path (s, sim time)", low=0.1, high=100.0)),
             cell=cell,
         )
         self.seed = np.array(p(
             "ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0], "left arm IK seed and rest pose for the path start (rad)"
         ), float)
-        self.path_rate = float(p("path_rate", 100.0, "samples per second of the sent hand path (Hz)"))
-        self.lead = float(p("lead_time", 1.0, "the path starts this long after it is sent (s, sim time)"))
+        self.path_rate = float(p("path_rate", 100.0, "samples per second of the sent hand path (Hz)", low=1.0, high=1000.0))
+        self.lead = float(p("lead_time", 1.0, "the path starts this long after it is sent (s, sim time)", low=0.01, high=60.0))
         self.prepare_speed = float(p(
-            "prepare_speed_fraction", 0.3, "peak joint speed of the move to the path start, fraction of the limits"
+            "prepare_speed_fraction", 0.3, "peak joint speed of the move to the path start, fraction of the limits",
+            low=0.01, high=1.0,
         ))
-        self.settle = float(p("settle_time", 0.5, "keep pulling toward the path end this long after it (s)"))
+        self.settle = float(p("settle_time", 0.5, "keep pulling toward the path end this long after it (s)", low=0.0, high=60.0))
         self.hold_at_end = bool(p("hold_at_end", True, "hold the measured pose (hold_joint_pos true) at the end"))
-        self.timeout = float(p("timeout", 60.0, "longest wait for joint_states and /clock, and for each step (s)"))
+        self.timeout = float(p("timeout", 60.0, "longest wait for joint_states and /clock, and for each step (s)", low=0.1, high=3600.0))
         if not (self.path_rate > 0 and self.lead > 0 and self.settle >= 0 and self.timeout > 0):
             raise ValueError("path_rate, lead_time and timeout must be positive, settle_time >= 0")
         self.bases = [cell.base(a) for a in ARMS]
@@ -105,9 +102,6 @@ class VirtualTeacherNode(Node):
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._script, name="teacher_script", daemon=True)
         self._thread.start()
-
-    def _param(self, name: str, default, description: str):
-        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
     def _sim_now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

@@ -1,11 +1,11 @@
-"""Joint trajectory tracking for the simulated WAMs (SPEC 9.1, 11).
+"""Joint trajectory tracking for the simulated WAMs (docs/design.md §9.1, 11).
 
 A command is interpolated once, on the control grid, into a ``Reference``:
 desired positions, velocities and the inverse-dynamics feed-forward torque
 M(q_d) qdd_d + C(q_d, qd_d) qd_d + g(q_d) from the physics engine's own model.
 Each control tick then adds a saturated joint PD on the tracking error
-(libbarrett's joint_position_control gains and signal limits, reference/
-wam_drivers.md 2.3) and clips the total to the joint effort limits. Free drive
+(libbarrett's joint_position_control gains and signal limits, docs/design.md
+§3.3) and clips the total to the joint effort limits. Free drive
 is gravity compensation with light viscous damping, so external forces move
 the arm as in Barrett's ``idle()`` teach mode.
 """
@@ -17,7 +17,6 @@ from typing import Callable
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
-from wam_cell_description import kinematics as kin
 from wam_cell_description.trajectory_validation import ValidTrajectory
 
 from wam_cell_description.urdf import EFFORT_LIMITS, FEEDBACK_LIMITS
@@ -136,7 +135,7 @@ def feedback_torque(q_des: np.ndarray, qd_des: np.ndarray, q: np.ndarray, qd: np
 
 
 class ArmController:
-    """Live controller of one arm: hold, track, free drive, gravity compensation on/off (SPEC 9.1).
+    """Live controller of one arm: hold, track, free drive, gravity compensation on/off (docs/design.md §9.1).
 
     Commands and :meth:`torque` come from the one physics loop (physics_process.py), between ticks.
     """

@@ -1,4 +1,4 @@
-"""Fast batch rollouts of the two-arm cell in a private physics world (SPEC 9.3 "sim" backend).
+"""Fast batch rollouts of the two-arm cell in a private physics world (docs/design.md §9.3 "sim" backend).
 
 One ``CellWorld`` is created once and reused: each rollout resets the joint
 states to its start (the first commanded point, at rest), then runs the same

@@ -2,7 +2,7 @@
 
 The default path moves the left hand from ``left_start`` to ``left_end`` on a
 vertical arc with a minimum-jerk timing; the right hand follows the mirror
-image through the cell's symmetry plane (x = l1 / 2, SPEC 3.2), i.e. the
+image through the cell's symmetry plane (x = l1 / 2, docs/design.md §3.2), i.e. the
 plane variety of the thesis's §5.2.
 """
 
@@ -56,7 +56,7 @@ class MirrorPath:
 
 
 def start_configurations(path: MirrorPath, q_seed: np.ndarray) -> np.ndarray:
-    """Joint poses (2, 7) with both flanges at the path start: left by IK, right by the joint mirror (SPEC 3.2)."""
+    """Joint poses (2, 7) with both flanges at the path start: left by IK, right by the joint mirror (docs/design.md §3.2)."""
     ik = kin.inverse_kinematics(path.left_start, q_seed, q_rest=q_seed)
     if not ik.success:
         raise ValueError(f"path start {path.left_start} is out of reach (IK error {ik.error:.3g} m)")

@@ -1,4 +1,4 @@
-"""PyBullet world of the two-arm cell (SPEC 3.2): both WAMs on their bases and a floor.
+"""PyBullet world of the two-arm cell (docs/design.md §3.2): both WAMs on their bases and a floor.
 
 Each world owns its own ``BulletClient`` so several coexist in one process
 (the live cell and the rollout engine). One ``step()`` is one control period

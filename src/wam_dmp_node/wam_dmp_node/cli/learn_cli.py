@@ -1,4 +1,4 @@
-"""`wam-learn`: run learning episodes without ROS and write learning curves (SPEC 5-8, 13).
+"""`wam-learn`: run learning episodes without ROS and write learning curves (docs/design.md §5–8, 13).
 
 Every combination of the given --algorithm and --reduction values is one
 method; each writes a CSV of its update records, and all of them share one
@@ -27,10 +27,10 @@ from typing import Sequence, TextIO  # noqa: E402
 
 from wam_cell_description import driver_interface as driver  # noqa: E402
 
-from .core.curves import plot_learning_curves, write_csv  # noqa: E402
-from .core.demo_sources import load_demonstrations  # noqa: E402
-from .core.episode import ALGORITHMS, REDUCTIONS, Episode, EpisodeConfig, UpdateRecord, load_checkpoint  # noqa: E402
-from .core.tasks import TASKS, get_task  # noqa: E402
+from wam_dmp_node.core.plots.curves import plot_learning_curves, write_csv  # noqa: E402
+from wam_dmp_node.core.files.demo_sources import load_demonstrations  # noqa: E402
+from wam_dmp_node.core.learning.episode import ALGORITHMS, REDUCTIONS, Episode, EpisodeConfig, UpdateRecord, load_checkpoint  # noqa: E402
+from wam_dmp_node.core.learning.tasks import TASKS, get_task  # noqa: E402
 
 
 class ProgressBar:

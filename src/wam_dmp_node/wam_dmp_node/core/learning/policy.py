@@ -1,8 +1,8 @@
-"""Episodic policy search over DMP weights: REPS and WMLPS (SPEC 5).
+"""Episodic policy search over DMP weights: REPS and WMLPS (docs/design.md §5).
 
 Rollout weights come from `reps_weights` (thesis (6), `REPS` script) or
 `wmlps_weights` (thesis (1)–(2), `policy` script); `GaussianPolicy.update`
-turns them into the weighted mean and covariance of SPEC 5.1.
+turns them into the weighted mean and covariance of docs/design.md §5.1.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from scipy.special import logsumexp, softmax
 
 @dataclass(frozen=True)
 class UpdateInfo:
-    """Per-update report (SPEC 5.1, 5.3): temperature, KL of the weights, ESS, rejections."""
+    """Per-update report (docs/design.md §5.1, 5.3): temperature, KL of the weights, ESS, rejections."""
 
     eta: float
     kl: float
@@ -27,7 +27,7 @@ class UpdateInfo:
 
 
 def _split_rewards(rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[tuple[int, str]]]:
-    """Validate the reward vector; NaN/inf rollouts are rejected with a reason (SPEC 5.3)."""
+    """Validate the reward vector; NaN/inf rollouts are rejected with a reason (docs/design.md §5.3)."""
     r = np.asarray(rewards, dtype=float)
     if r.ndim != 1 or r.size == 0:
         raise ValueError(f"rewards must be a non-empty 1-D array, got shape {r.shape}")
@@ -58,7 +58,7 @@ def reps_weights(
     epsilon: float = 0.5,
     eta_bounds: tuple[float, float] = (5e-4, 100.0),
 ) -> tuple[np.ndarray, UpdateInfo]:
-    """REPS rollout weights d_k = exp((R'_k − max R')/η*) (SPEC 5.1, thesis (6)).
+    """REPS rollout weights d_k = exp((R'_k − max R')/η*) (docs/design.md §5.1, thesis (6)).
 
     Rewards are rescaled to [0, 1]; η* minimizes the convex dual g on
     `eta_bounds`. Since g'(η) = ε − KL(p_η ‖ uniform) is increasing, η* is the
@@ -98,7 +98,7 @@ def reps_weights(
 
 
 def wmlps_weights(rewards: np.ndarray, beta: float = 1.0) -> tuple[np.ndarray, UpdateInfo]:
-    """WMLPS weights d_k = exp(β(R_k − max R)) (SPEC 5.2; β = 1 is the thesis's exp(R_k))."""
+    """WMLPS weights d_k = exp(β(R_k − max R)) (docs/design.md §5.2; β = 1 is the thesis's exp(R_k))."""
     if not np.isfinite(beta) or beta <= 0.0:
         raise ValueError(f"beta must be positive, got {beta}")
     r, valid, rejected = _split_rewards(rewards)
@@ -112,7 +112,7 @@ def wmlps_weights(rewards: np.ndarray, beta: float = 1.0) -> tuple[np.ndarray, U
 
 
 def repair_spd(cov: np.ndarray, min_eigenvalue: float) -> np.ndarray:
-    """Symmetrize and floor the eigenvalues at min_eigenvalue (SPEC 5.1)."""
+    """Symmetrize and floor the eigenvalues at min_eigenvalue (docs/design.md §5.1)."""
     sym = 0.5 * (cov + cov.T)
     vals, vecs = np.linalg.eigh(sym)
     if vals.min() >= min_eigenvalue:
@@ -123,7 +123,7 @@ def repair_spd(cov: np.ndarray, min_eigenvalue: float) -> np.ndarray:
 def weighted_gaussian(
     samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8
 ) -> tuple[np.ndarray, np.ndarray]:
-    """μ = Σ d_k θ_k / Σ d_k, Σ = Σ d_k (θ_k − μ)(θ_k − μ)ᵀ / Z, Z = ((Σd)² − Σd²)/Σd (SPEC 5.1).
+    """μ = Σ d_k θ_k / Σ d_k, Σ = Σ d_k (θ_k − μ)(θ_k − μ)ᵀ / Z, Z = ((Σd)² − Σd²)/Σd (docs/design.md §5.1).
 
     Needs at least two rollouts with positive weight (otherwise Z = 0).
     """
@@ -153,7 +153,7 @@ def weighted_gaussian(
 
 @dataclass(frozen=True, eq=False)
 class GaussianPolicy:
-    """θ ~ N(mean, cov) over DMP (or latent) weights (SPEC 5)."""
+    """θ ~ N(mean, cov) over DMP (or latent) weights (docs/design.md §5)."""
 
     mean: np.ndarray
     cov: np.ndarray
@@ -179,7 +179,7 @@ class GaussianPolicy:
 
     @classmethod
     def isotropic(cls, mean: np.ndarray, variance: float) -> "GaussianPolicy":
-        """N(μ0, σ0² I) (SPEC 5: σ0² = 5000 full weights, 1000 latent in the thesis)."""
+        """N(μ0, σ0² I) (docs/design.md §5: σ0² = 5000 full weights, 1000 latent in the thesis)."""
         mean = np.asarray(mean, dtype=float)
         if not np.isfinite(variance) or variance <= 0.0:
             raise ValueError(f"variance must be positive, got {variance}")
@@ -200,14 +200,14 @@ class GaussianPolicy:
     def update(
         self, samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8
     ) -> "GaussianPolicy":
-        """Weighted ML update (SPEC 5.1); unchanged if < 2 rollouts carry weight (SPEC 5.3)."""
+        """Weighted ML update (docs/design.md §5.1); unchanged if < 2 rollouts carry weight (docs/design.md §5.3)."""
         x = np.asarray(samples, dtype=float)
         d = np.asarray(weights, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.dim or d.shape != (x.shape[0],):
             raise ValueError(f"samples must be (K, {self.dim}) with weights (K,), got {x.shape}, {d.shape}")
         if not np.all(np.isfinite(d)) or np.any(d < 0.0):
             raise ValueError("weights must be finite and non-negative")
-        # A rollout whose parameters are non-finite cannot be averaged in (SPEC 5.3).
+        # A rollout whose parameters are non-finite cannot be averaged in (docs/design.md §5.3).
         usable = (d > 0.0) & np.all(np.isfinite(x), axis=1)
         if usable.sum() < 2:
             return self

@@ -1,4 +1,4 @@
-"""Learning curves: CSV records and thesis-style plots (SPEC 5, 13).
+"""Learning curves: CSV records and thesis-style plots (docs/design.md §5, 13).
 
 The curve is the reward of the policy mean per update (the thesis's
 `RmeanREPS` figures) with the +-2 sigma band of that update's sample rewards.
@@ -13,7 +13,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .episode import UpdateRecord
+from wam_dmp_node.core.learning.episode import UpdateRecord
 
 FIELDS = tuple(f.name for f in dataclasses.fields(UpdateRecord))
 
@@ -39,7 +39,7 @@ def read_csv(path: str | Path) -> list[UpdateRecord]:
 
 
 def rollouts_to_threshold(records: Sequence[UpdateRecord], threshold: float) -> float:
-    """Rollouts done when the reward of the mean first reaches threshold (inf if never; SPEC 12)."""
+    """Rollouts done when the reward of the mean first reaches threshold (inf if never; docs/design.md §12)."""
     for record in records:
         if record.mean_reward >= threshold:
             return float(record.rollouts)
@@ -47,7 +47,7 @@ def rollouts_to_threshold(records: Sequence[UpdateRecord], threshold: float) -> 
 
 
 def threshold(demo_reward: float, best_reward: float, fraction: float = 0.9) -> float:
-    """SPEC 12: demo reward + fraction x (best mean reward any method reached - demo reward)."""
+    """docs/design.md §12: demo reward + fraction x (best mean reward any method reached - demo reward)."""
     return demo_reward + fraction * (best_reward - demo_reward)
 
 

@@ -1,4 +1,4 @@
-"""3-D plot of both hands' paths and their fitted symmetry (thesis figures 1-3, SPEC 13)."""
+"""3-D plot of both hands' paths and their fitted symmetry (thesis figures 1-3, docs/design.md §13)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
-from .symmetry import Variety, _check_paths  # noqa: E402
+from wam_dmp_node.core.learning.symmetry import Variety, _check_paths  # noqa: E402
 
 
 def _plane_patch(n: np.ndarray, d: float, pts: np.ndarray, margin: float) -> np.ndarray:

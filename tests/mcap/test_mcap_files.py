@@ -1,4 +1,4 @@
-"""ROS-free tests of the MCAP writer/reader in rosbag2's layout (SPEC 10)."""
+"""ROS-free tests of the MCAP writer/reader in rosbag2's layout (docs/design.md §10)."""
 
 import zlib
 from pathlib import Path
@@ -11,10 +11,12 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from wam_dmp_node.core import mcap_io
-from wam_dmp_node.core.mcap_io import (
-    DELIMITER, McapRecordingWriter, load_joint_state_demo, message_definition,
-    parse_qos_profiles, qos_profiles_yaml, read_info, read_messages)
+from wam_dmp_node.core.files import mcap_qos
+from wam_dmp_node.core.files.mcap_types import DELIMITER, message_definition
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles, qos_profiles_yaml
+from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 
 NAMES = [f'wam_j{i}' for i in range(1, 8)]
 
@@ -79,7 +81,7 @@ def test_qos_yaml_round_trip():
     assert 'reliability: best_effort' in text and 'history: keep_last' in text
     back = parse_qos_profiles(text)
     assert back[0]['reliability'] == 'best_effort' and back[0]['depth'] == 5
-    assert back[0]['deadline'] == mcap_io.INFINITE_DURATION
+    assert back[0]['deadline'] == mcap_qos.INFINITE_DURATION
     with pytest.raises(ValueError):
         qos_profiles_yaml([{'reliabilty': 'reliable'}])
 

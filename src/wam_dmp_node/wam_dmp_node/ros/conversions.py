@@ -9,9 +9,9 @@ import numpy as np
 from trajectory_msgs.msg import JointTrajectory
 from wam_cell_description.ros.conversions import sampled_trajectory_msg, trajectory_arrays
 
-from wam_dmp_node.core.demonstration import Demonstration, from_positions
-from wam_dmp_node.core.dmp import DmpConfig, Rollouts
-from wam_dmp_node.core.parameters import DmpParameterSet
+from wam_dmp_node.core.learning.demonstration import Demonstration, from_positions
+from wam_dmp_node.core.learning.dmp import DmpConfig, Rollouts
+from wam_dmp_node.core.learning.parameters import DmpParameterSet
 from wam_learning_msgs.msg import DmpParameters
 
 
@@ -63,7 +63,7 @@ def rollout_to_msg(joint_names, dt: float, rollouts: Rollouts, index: int = 0) -
 
 
 def demonstration_from_trajectory(msg: JointTrajectory) -> Demonstration:
-    """A demonstration from a JointTrajectory; missing derivatives by spline (SPEC 4.1)."""
+    """A demonstration from a JointTrajectory; missing derivatives by spline (docs/design.md §4.1)."""
     t, positions, velocities, accelerations = trajectory_arrays(msg)
     if velocities is None or accelerations is None:
         return from_positions(t, positions, msg.joint_names)

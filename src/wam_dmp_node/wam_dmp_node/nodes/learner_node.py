@@ -1,4 +1,4 @@
-"""The `learner` node: learning episodes over the ROS graph (SPEC 9.2, 9.3, 11).
+"""The `learner` node: learning episodes over the ROS graph (docs/design.md §9.2, 9.3, 11).
 
 Services: ~/start_episode (StartEpisode), ~/cancel_episode (CancelEpisode),
 ~/get_status (GetEpisodeStatus). Topics: ~/progress (EpisodeProgress, every update),
@@ -13,28 +13,29 @@ from __future__ import annotations
 import json
 import sys
 import threading
+from functools import partial
 import traceback
 from pathlib import Path
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from wam_dmp_node.backends import BackendError, RobotBackend, SimBackend
-from wam_dmp_node.conversions import parameters_to_msg
-from wam_dmp_node.core.demo_sources import load_demonstrations, time_scaled
-from wam_dmp_node.core.episode import Episode, EpisodeConfig, UpdateRecord
-from wam_dmp_node.core.episode_files import (EpisodeFolder, learned_parameters, new_episode_id,
+from wam_dmp_node.ros.backends import BackendError, RobotBackend, SimBackend
+from wam_dmp_node.ros.conversions import parameters_to_msg
+from wam_dmp_node.core.files.demo_sources import load_demonstrations, time_scaled
+from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
+from wam_dmp_node.core.files.episode_files import (EpisodeFolder, learned_parameters, new_episode_id,
                                              resume)
 from wam_cell_description.kinematics import JOINT_NAMES
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN
-from wam_dmp_node.core.tasks import get_task
+from wam_dmp_node.core.learning.tasks import get_task
 from wam_cell_description.ros.node_main import run_node
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS
+from wam_cell_description.ros.parameters import declare, declare_string_list
 
 BACKENDS = ('kinematic', 'sim', 'robot')
 SHUTDOWN_WAIT = 10.0  # s for a running episode to stop and write its files when the node shuts down
@@ -57,33 +58,36 @@ class LearnerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('learner')
-        p = self._declare
+        p = partial(declare, self)
         self.output_dir = Path(p('output_dir', 'episodes', 'folder that receives one subfolder per episode'))
         self.sim_service = p('sim_service', '/sim_bridge/execute_rollouts', 'fast rollout service (sim backend)')
         self.execute_timeout = p('execute_timeout', 60.0,
-                                 'seconds to wait for one batch (sim) before the episode fails')
-        self.joint_state_topics = dict(zip(ARMS, p(
-            'joint_state_topics', list(driver.topics(driver.JOINT_STATES).values()),
+                                 'seconds to wait for one batch (sim) before the episode fails', low=1.0, high=86400.0)
+        self.joint_state_topics = dict(zip(ARMS, declare_string_list(
+            self, 'joint_state_topics', list(driver.topics(driver.JOINT_STATES).values()),
             'JointState topic per arm (left, right): robot backend and MCAP demonstrations')))
-        self.trajectory_topics = dict(zip(ARMS, p(
-            'trajectory_topics', list(driver.topics(driver.JOINT_TRAJECTORY).values()),
+        self.trajectory_topics = dict(zip(ARMS, declare_string_list(
+            self, 'trajectory_topics', list(driver.topics(driver.JOINT_TRAJECTORY).values()),
             'JointTrajectory command topic per arm (left, right): robot backend')))
-        self.joint_names = {arm: p(f'joint_names_{arm}', list(JOINT_NAMES),
+        self.joint_names = {arm: declare_string_list(self, f'joint_names_{arm}', list(JOINT_NAMES),
                                    f'the driver\'s names of the {arm} arm\'s joints, in order wam_j1..wam_j7')
                             for arm in ARMS}
-        self.demo_dt = p('demo_dt', 0.01, 'resampling period (s) of file demonstrations')
+        self.demo_dt = p('demo_dt', 0.01, 'resampling period (s) of file demonstrations', low=0.001, high=1.0)
         self.time_scaling = p('time_scaling', True, 'sim/robot backends: slow a demonstration faster than '
                               'the arm down uniformly before the fit (false: refuse it)')
         self.limit_margin = p('limit_margin', DEFAULT_LIMIT_MARGIN, 'time-scaled demonstrations use at most '
-                              'this fraction of the velocity and acceleration limits')
+                              'this fraction of the velocity and acceleration limits', low=0.01, high=1.0)
         self.dry_run = p('dry_run', False, 'robot backend: validate and log each rollout, send nothing')
         self.start_speed_fraction = p('start_speed_fraction', 0.2,
-                                      'robot backend: speed of the move to the start pose, fraction of limits')
-        self.settle_time = p('settle_time', 0.3, 'robot backend: recording time after a rollout ends (s)')
+                                      'robot backend: speed of the move to the start pose, fraction of limits',
+                                      low=0.01, high=1.0)
+        self.settle_time = p('settle_time', 0.3, 'robot backend: recording time after a rollout ends (s)', low=0.0, high=60.0)
         self.state_timeout = p('state_timeout', 1.0,
-                               'robot backend: silence of joint_states (s) that ends the episode as failed')
+                               'robot backend: silence of joint_states (s) that ends the episode as failed',
+                               low=0.01, high=60.0)
         self.start_tolerance = p('start_tolerance', 0.05,
-                                 'robot backend: max joint offset (rad) of the first point from the measured pose')
+                                 'robot backend: max joint offset (rad) of the first point from the measured pose',
+                                 low=0.0, high=1.0)
         self._lock = threading.Lock()
         self._running: _Running | None = None
         self._status: dict[str, EpisodeProgress] = {}
@@ -103,9 +107,6 @@ class LearnerNode(Node):
             running.cancel.set()
             running.thread.join(timeout=SHUTDOWN_WAIT)
         super().destroy_node()
-
-    def _declare(self, name: str, default, description: str):
-        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
 
     # -- services -----------------------------------------------------------
 

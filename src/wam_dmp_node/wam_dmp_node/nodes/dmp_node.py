@@ -1,22 +1,22 @@
 """The `dmp` node: DMP parameter sets to joint trajectories, demonstrations to parameter sets.
 
-Services (SPEC 9.2):
+Services (docs/design.md §9.2):
   /dmp/generate_trajectory  wam_learning_msgs/srv/GenerateTrajectory
   /dmp/fit_demonstration    wam_learning_msgs/srv/FitDemonstration
 """
 import sys
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
-from wam_dmp_node.conversions import (demonstration_from_trajectory, parameters_from_msg,
+from wam_dmp_node.ros.conversions import (demonstration_from_trajectory, parameters_from_msg,
                                       parameters_to_msg, rollout_to_msg)
-from wam_dmp_node.core.demo_sources import demonstration_from_samples
-from wam_dmp_node.core.demonstration import Demonstration, resample
-from wam_dmp_node.core.mcap_io import load_joint_state_demo
+from wam_dmp_node.core.files.demo_sources import demonstration_from_samples
+from wam_dmp_node.core.learning.demonstration import Demonstration, resample
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
 from wam_cell_description.trajectory_validation import time_scale_needed
-from wam_dmp_node.core.parameters import config_with_defaults, fit_parameters
+from wam_dmp_node.core.learning.parameters import config_with_defaults, fit_parameters
 from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.parameters import declare
 from wam_learning_msgs.srv import FitDemonstration, GenerateTrajectory
 
 
@@ -25,9 +25,9 @@ class DmpNode(Node):
 
     def __init__(self) -> None:
         super().__init__('dmp')
-        self.default_dt = self.declare_parameter(
-            'default_dt', 0.01, ParameterDescriptor(
-                description='resampling period (s) of demonstrations when a request gives dt = 0')).value
+        self.default_dt = declare(self, 'default_dt', 0.01,
+                                  'resampling period (s) of demonstrations when a request gives dt = 0',
+                                  low=0.001, high=1.0)
         self.create_service(GenerateTrajectory, '~/generate_trajectory', self.generate_trajectory)
         self.create_service(FitDemonstration, '~/fit_demonstration', self.fit_demonstration)
         self.get_logger().info('dmp node ready: ~/generate_trajectory, ~/fit_demonstration')

@@ -1,17 +1,21 @@
-"""Demonstrations from files (SPEC 9.3 point 3): recorder MCAP or the thesis's FullData text.
+"""Demonstrations from files (docs/design.md §9.3 point 3): recorder MCAP or the thesis's FullData text.
 
 Both become one Demonstration per arm on a common uniform grid, positions in
-Barrett joint order; missing derivatives come from splines (SPEC 4.1).
+Barrett joint order; missing derivatives come from splines (docs/design.md §4.1).
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .demonstration import Demonstration, resample
+from wam_dmp_node.core.learning.demonstration import Demonstration, resample
 from wam_cell_description.kinematics import JOINT_NAMES
+
+from wam_dmp_node.core.files.mcap_reader import read_messages
+from wam_dmp_node.core.files.mcap_types import JOINT_STATE_TYPE, canonical_type_name
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, TimeScale, slowest, time_scale_needed
 
 DEFAULT_DT = 0.01
@@ -37,7 +41,7 @@ def demonstration_from_samples(t: np.ndarray, positions: np.ndarray, joint_names
     """Recorded joint states (stamps with jitter, repeats) -> a Demonstration on a uniform dt grid.
 
     Positions, and the recorded velocities when the driver sends them, are interpolated onto the
-    grid; what is missing comes from central differences there (SPEC 4.1). An interpolating
+    grid; what is missing comes from central differences there (docs/design.md §4.1). An interpolating
     spline through every raw sample would turn timestamp jitter into huge derivatives.
     """
     t = np.asarray(t, dtype=float)
@@ -89,8 +93,6 @@ def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: fl
     joint_names: arm -> the driver's names of its joints in Barrett order (default
     wam_j1..wam_j7); the demonstrations carry Barrett names.
     """
-    from .mcap_io import load_joint_state_demo
-
     demos = {}
     for arm, topic in topics.items():
         t, positions, velocities, _eff, names = load_joint_state_demo(path, topic)
@@ -104,7 +106,7 @@ def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: fl
 def load_text_demonstrations(path: str | Path, dt: float = DEFAULT_DT,
                              arms: Sequence[str] = ('left', 'right')) -> dict[str, Demonstration]:
     """arm -> Demonstration from a FullData.txt (arm 1 = left, arm 2 = right)."""
-    from .thesis_text import read_full_data
+    from wam_dmp_node.core.files.thesis_text import read_full_data
 
     data = read_full_data(path)
     t = data.t - data.t[0]
@@ -123,3 +125,52 @@ def load_demonstrations(path: str | Path, topics: Mapping[str, str], dt: float =
     if path.suffix == '.txt':
         return load_text_demonstrations(path, dt, tuple(topics))
     raise ValueError(f'unknown demonstration format {path.suffix!r}: use .mcap or .txt')
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def load_joint_state_demo(path: os.PathLike | str, topic: str) -> Tuple[
+        np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray], List[str]]:
+    """Read a JointState demonstration from an MCAP file (docs/design.md §4.1 demonstration matrix).
+
+    Returns ``(t, positions, velocities, efforts, names)``: ``t`` (N,) seconds from the first
+    sample, taken from the header stamps when they are all set and non-decreasing, otherwise
+    from the log times; ``positions`` (N, n); ``velocities`` and ``efforts`` (N, n) or None
+    when the messages carry none; columns ordered as ``names`` of the first message.
+    """
+    stamps, logs, pos, vel, eff = [], [], [], [], []
+    names: List[str] = []
+    for rec in read_messages(path, topics=[topic]):
+        if canonical_type_name(rec.type_name) != JOINT_STATE_TYPE:
+            raise ValueError(f'{topic} in {path} is {rec.type_name}, not {JOINT_STATE_TYPE}')
+        msg = rec.message
+        msg_names = list(msg.name)
+        if not names:
+            if not msg_names or len(set(msg_names)) != len(msg_names):
+                raise ValueError(f'{topic}: joint names empty or repeated: {msg_names}')
+            names = msg_names
+        if sorted(msg_names) != sorted(names):
+            raise ValueError(f'{topic}: joint names changed from {names} to {msg_names}')
+        order = [msg_names.index(n) for n in names]
+        p = np.asarray(msg.position, dtype=float)
+        if p.shape != (len(names),):
+            raise ValueError(f'{topic}: {len(p)} positions for {len(names)} joints')
+        pos.append(p[order])
+        v = np.asarray(msg.velocity, dtype=float)
+        e = np.asarray(msg.effort, dtype=float)
+        vel.append(v[order] if v.shape == (len(names),) else None)
+        eff.append(e[order] if e.shape == (len(names),) else None)
+        stamps.append(_stamp_ns(msg.header.stamp))
+        logs.append(rec.log_time)
+    if not pos:
+        raise ValueError(f'no messages on {topic} in {path}')
+    stamps_a = np.asarray(stamps, dtype=np.int64)
+    logs_a = np.asarray(logs, dtype=np.int64)
+    use_stamps = bool(np.all(stamps_a > 0) and np.all(np.diff(stamps_a) >= 0))
+    t_ns = stamps_a if use_stamps else logs_a
+    t = (t_ns - t_ns[0]).astype(float) * 1e-9
+    velocities = None if any(v is None for v in vel) else np.vstack(vel)
+    efforts = None if any(e is None for e in eff) else np.vstack(eff)
+    return t, np.vstack(pos), velocities, efforts, names

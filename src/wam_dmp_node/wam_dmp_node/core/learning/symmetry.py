@@ -1,10 +1,10 @@
-"""Bimanual symmetry: mirror varieties, their fit, and the follower arm map (SPEC 7, thesis 5.2).
+"""Bimanual symmetry: mirror varieties, their fit, and the follower arm map (docs/design.md §7, thesis 5.2).
 
 A variety V = {p : A p = b} with orthonormal rows A (m = 1 plane, 2 line,
-3 point) mirrors p to p - 2 A^T (A p - b) (SPEC 7.1). A translation
+3 point) mirrors p to p - 2 A^T (A p - b) (docs/design.md §7.1). A translation
 p -> p + c (the thesis's "direct" symmetry) is handled alongside. The fit
 minimizes the sum of squared mirror residuals, thesis (48) with the squared
-norm of the SPEC 4.6 errata, from closed-form seeds and the thesis's
+norm of the docs/design.md §4.6 errata, from closed-form seeds and the thesis's
 midpoint-curve starts (50), refined by least squares with an analytic
 Jacobian on a minimal parametrization.
 """
@@ -33,7 +33,7 @@ SIMPLICITY_ORDER: tuple[str, ...] = ("plane", "line", "point", "translation")
 
 @dataclass(frozen=True)
 class Variety:
-    """A fitted symmetry (SPEC 7.1): kind, A (m, 3), b (m,), offset (3,) for a translation, RMS residual (m)."""
+    """A fitted symmetry (docs/design.md §7.1): kind, A (m, 3), b (m,), offset (3,) for a translation, RMS residual (m)."""
 
     kind: str
     A: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -61,7 +61,7 @@ class Variety:
         return self.A.shape[0]
 
     def mirror(self, p: np.ndarray) -> np.ndarray:
-        """mirror(p, V) = p - 2 A^T (A p - b) (SPEC 7.1); p + c for a translation. Shape (..., 3)."""
+        """mirror(p, V) = p - 2 A^T (A p - b) (docs/design.md §7.1); p + c for a translation. Shape (..., 3)."""
         p = np.asarray(p, dtype=float)
         if p.ndim == 0 or p.shape[-1] != 3:
             raise ValueError(f"points must have shape (..., 3), got {p.shape}")
@@ -204,7 +204,7 @@ def _midpoint_samples(mid: np.ndarray, parts: int, starts: int) -> list[np.ndarr
 
 
 def fit_variety(p1: np.ndarray, p2: np.ndarray, kind: str, starts: int = 3) -> Variety:
-    """Fit the mirror variety of one type minimizing (48) with squared norms (SPEC 7.2).
+    """Fit the mirror variety of one type minimizing (48) with squared norms (docs/design.md §7.2).
 
     p1, p2: (Nt, 3) end-effector paths in the world frame. ``starts`` is the
     number of thesis-style midpoint starts added to the closed-form seeds.
@@ -247,7 +247,7 @@ def fit_variety(p1: np.ndarray, p2: np.ndarray, kind: str, starts: int = 3) -> V
 
 
 def fit_all(p1: np.ndarray, p2: np.ndarray, starts: int = 3) -> dict[str, Variety]:
-    """Fit every kind (SPEC 7.2): {'plane', 'line', 'point', 'translation'} -> Variety."""
+    """Fit every kind (docs/design.md §7.2): {'plane', 'line', 'point', 'translation'} -> Variety."""
     return {kind: fit_variety(p1, p2, kind, starts) for kind in KINDS}
 
 
@@ -257,7 +257,7 @@ def choose_variety(
     slack: float = 0.001,
     order: tuple[str, ...] = SIMPLICITY_ORDER,
 ) -> Variety | None:
-    """Pick the symmetry (SPEC 7.2): None when no fit has RMS <= tolerance (m), else the
+    """Pick the symmetry (docs/design.md §7.2): None when no fit has RMS <= tolerance (m), else the
     simplest kind (``order``) whose RMS is within ``slack`` (m) of the best one.
     """
     if not fits:
@@ -275,7 +275,7 @@ def choose_variety(
 
 
 class FollowerMap:
-    """Derives the follower arm's joint trajectory from the leader's (SPEC 7.3).
+    """Derives the follower arm's joint trajectory from the leader's (docs/design.md §7.3).
 
     variety: the fitted symmetry (leader path -> follower path, world frame);
     follower_rest (Nt, 7): the follower's demonstrated joints, the IK's

@@ -1,4 +1,4 @@
-"""Demonstration matrix and preprocessing (SPEC 4.1; the thesis's Q matrix).
+"""Demonstration matrix and preprocessing (docs/design.md §4.1; the thesis's Q matrix).
 
 A demonstration holds, per arm, samples at times t_i of joint positions,
 velocities and accelerations. Helpers derive missing derivatives, resample,
@@ -19,13 +19,13 @@ _UNIFORM_RTOL = 1e-6
 
 
 def _default_joint_names(num_dofs: int) -> tuple[str, ...]:
-    """Barrett wam_node naming (SPEC 3.1)."""
+    """Barrett wam_node naming (docs/design.md §3.1)."""
     return tuple(f"wam_j{j + 1}" for j in range(num_dofs))
 
 
 @dataclass(frozen=True, eq=False)
 class Demonstration:
-    """Samples (t_i, y_i, ẏ_i, ÿ_i), i = 0..Nt-1, of d joints (SPEC 4.1)."""
+    """Samples (t_i, y_i, ẏ_i, ÿ_i), i = 0..Nt-1, of d joints (docs/design.md §4.1)."""
 
     t: np.ndarray
     positions: np.ndarray
@@ -95,7 +95,7 @@ def from_positions(
     method: str = "spline",
     smoothing: float | None = None,
 ) -> Demonstration:
-    """Demonstration from positions only; derivatives as in SPEC 4.1.
+    """Demonstration from positions only; derivatives as in docs/design.md §4.1.
 
     method='spline': derivatives of a quintic spline through the samples, or,
     with `smoothing` = s, of a quintic smoothing spline whose summed squared
@@ -139,7 +139,7 @@ def from_positions(
 
 
 def resample(demo: Demonstration, dt: float) -> Demonstration:
-    """Resample to a fixed dt on [t_0, t_end] (SPEC 4.1).
+    """Resample to a fixed dt on [t_0, t_end] (docs/design.md §4.1).
 
     Positions, velocities and accelerations are each interpolated by a cubic
     spline, so recorded derivatives are kept rather than re-derived.

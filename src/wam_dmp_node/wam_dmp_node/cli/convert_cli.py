@@ -1,4 +1,4 @@
-"""``wam-convert-thesis in.txt out.mcap``: the thesis's FullData.txt to MCAP, and back (SPEC 10).
+"""``wam-convert-thesis in.txt out.mcap``: the thesis's FullData.txt to MCAP, and back (docs/design.md §10).
 
 When the input ends in ``.mcap`` the conversion runs the other way (MCAP -> FullData.txt).
 """
@@ -9,7 +9,7 @@ import argparse
 import sys
 from typing import List, Optional
 
-from wam_dmp_node.core.thesis_text import (
+from wam_dmp_node.core.files.thesis_text import (
     ARMS, convert_mcap_to_text, convert_text_to_mcap)
 
 

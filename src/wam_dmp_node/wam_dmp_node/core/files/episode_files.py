@@ -1,4 +1,4 @@
-"""The folder of one learning episode (SPEC 9.3 / learner): everything needed to inspect or resume it.
+"""The folder of one learning episode (docs/design.md §9.3 / learner): everything needed to inspect or resume it.
 
     config.json            resolved episode configuration, backend, demo source
     checkpoint.npz         state after the last update (mu, Sigma, Omega, RNG state, curve)
@@ -17,11 +17,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .curves import plot_learning_curves, write_csv
-from .dmp import Rollouts
-from .episode import Episode, load_checkpoint
+from wam_dmp_node.core.plots.curves import plot_learning_curves, write_csv
+from wam_dmp_node.core.learning.dmp import Rollouts
+from wam_dmp_node.core.learning.episode import Episode, load_checkpoint
 from wam_cell_description.kinematics import JOINT_NAMES
-from .parameters import DmpParameterSet
+from wam_dmp_node.core.learning.parameters import DmpParameterSet
 from wam_cell_description import driver_interface as driver
 
 CHECKPOINT = 'checkpoint.npz'
@@ -119,7 +119,7 @@ def write_motion_mcap(path: Path, dt: float, commanded: Mapping[str, Rollouts],
                       executed: Mapping[str, Rollouts] | None) -> None:
     """The learned motion: per arm a trajectory command on /<arm>/wam/joint_trajectory (so that
     playing the file moves the arms) and JointState samples of what was commanded and executed."""
-    from .mcap_io import McapRecordingWriter
+    from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
     with McapRecordingWriter(path) as writer:
         for arm, rollouts in commanded.items():

@@ -1,6 +1,6 @@
 """DMP parameter sets as exchanged between nodes: weights, gains, start, goal, timing.
 
-A parameter set fully determines a trajectory (SPEC 4.4); `DmpParameterSet.model`
+A parameter set fully determines a trajectory (docs/design.md §4.4); `DmpParameterSet.model`
 rebuilds the DmpModel that integrates it, without the demonstration it came from.
 With a coordination matrix the weights are latent (42): per joint the forcing
 weights are w_j = Σ_k Ω_jk θ_k, i.e. θ_full = (Ω ⊗ I_Nf) θ_latent.
@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .dmp import DmpConfig, DmpModel, Rollouts, basis_matrix, fit_dmp
-from .demonstration import Demonstration
+from wam_dmp_node.core.learning.dmp import DmpConfig, DmpModel, Rollouts, basis_matrix, fit_dmp
+from wam_dmp_node.core.learning.demonstration import Demonstration
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,7 +73,7 @@ class DmpParameterSet:
 
     @property
     def num_steps(self) -> int:
-        """Nt = τ/dt samples (SPEC 4.4: t_i = i·dt, i = 0..Nt−1)."""
+        """Nt = τ/dt samples (docs/design.md §4.4: t_i = i·dt, i = 0..Nt−1)."""
         return int(round(self.duration / self.dt))
 
     @property
@@ -108,7 +108,7 @@ def parameters_of(model: DmpModel, theta: np.ndarray | None = None) -> DmpParame
 
 
 def fit_parameters(demo: Demonstration, config: DmpConfig) -> tuple[DmpParameterSet, float]:
-    """Fit a demonstration (SPEC 4.3) and return its parameter set and the refit's RMS (rad)."""
+    """Fit a demonstration (docs/design.md §4.3) and return its parameter set and the refit's RMS (rad)."""
     model = fit_dmp(demo, config)
     return parameters_of(model), model.fit_rms
 
@@ -116,7 +116,7 @@ def fit_parameters(demo: Demonstration, config: DmpConfig) -> tuple[DmpParameter
 def config_with_defaults(num_basis: int = 0, regularization: float = 0.0, alpha_z: float = 0.0,
                          beta_z: float = 0.0, alpha_x: float = 0.0,
                          amplitude_scaling: bool = False) -> DmpConfig:
-    """A DmpConfig where 0 means the default of SPEC 4.2–4.3 (as in the service requests).
+    """A DmpConfig where 0 means the default of docs/design.md §4.2–4.3 (as in the service requests).
 
     A negative regularization asks for none (λ = 0), since 0 already means the default λ = 0.1.
     """

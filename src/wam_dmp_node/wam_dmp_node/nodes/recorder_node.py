@@ -1,4 +1,4 @@
-"""The ``recorder`` node: records the arms' topics to MCAP in rosbag2's layout (SPEC 9.2, 10).
+"""The ``recorder`` node: records the arms' topics to MCAP in rosbag2's layout (docs/design.md §9.2, 10).
 
 Services: ``/recorder/start`` (wam_learning_msgs/StartRecording) and ``/recorder/stop``
 (std_srvs/Trigger, whose message names the file and the message count).  Subscriptions are
@@ -14,10 +14,10 @@ import importlib
 import sys
 import time
 from datetime import datetime
+from functools import partial
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -26,10 +26,13 @@ from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
 from std_srvs.srv import Trigger
 from wam_learning_msgs.srv import StartRecording
 
-from wam_dmp_node.core.mcap_io import McapRecordingWriter, canonical_type_name
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+
+from wam_dmp_node.core.files.mcap_types import canonical_type_name
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS
+from wam_cell_description.ros.parameters import declare, declare_string_list
 
 DEFAULT_TOPICS = [driver.topic(arm, name) for arm in ARMS for name in (driver.JOINT_STATES, driver.POSE)]
 
@@ -84,29 +87,24 @@ class RecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__('recorder')
-        p = self.declare_parameter
-        self.output_dir = Path(p('output_dir', 'recordings', ParameterDescriptor(
-            description='folder of timestamped recordings (StartRecording with empty path)'))
-            .value)
-        self.default_topics = list(p('topics', DEFAULT_TOPICS, ParameterDescriptor(
-            description='topics recorded when a request names none')).value)
-        self.type_wait = float(p('type_wait_timeout', 5.0, ParameterDescriptor(
-            description='seconds to wait for each topic to have a publisher')).value)
-        self.queue_depth = int(p('queue_depth', 1000, ParameterDescriptor(
-            description='subscription history depth (does not affect QoS matching)')).value)
-        self.flush_period = float(p('flush_period', 0.5, ParameterDescriptor(
-            description='close the chunk and flush the file at least this often (s)')).value)
-        self.chunk_size = int(p('chunk_size', 1024 * 1024, ParameterDescriptor(
-            description='MCAP chunk size soft limit (bytes)')).value)
-        self.compression = str(p('compression', 'zstd', ParameterDescriptor(
-            description='chunk compression: none, zstd or lz4')).value)
-        self.report_period = float(p('report_period', 5.0, ParameterDescriptor(
-            description='log the message counts this often while recording (s); 0 = never'))
-            .value)
-        autostart = bool(p('autostart', False, ParameterDescriptor(
-            description='start recording the default topics at start-up')).value)
-        if self.flush_period <= 0.0 or self.flush_period > 1.0:
-            raise ValueError(f'flush_period must be in (0, 1] s, got {self.flush_period}')
+        p = partial(declare, self)
+        self.output_dir = Path(p('output_dir', 'recordings',
+                                 'folder of timestamped recordings (StartRecording with empty path)'))
+        self.default_topics = declare_string_list(self, 'topics', DEFAULT_TOPICS,
+                                                  'topics recorded when a request names none')
+        self.type_wait = float(p('type_wait_timeout', 5.0, 'seconds to wait for each topic to have a publisher',
+                                 low=0.0, high=600.0))
+        self.queue_depth = int(p('queue_depth', 1000, 'subscription history depth (does not affect QoS matching)',
+                                 low=1, high=100_000))
+        self.flush_period = float(p('flush_period', 0.5, 'close the chunk and flush the file at least this often (s)',
+                                    low=0.01, high=1.0))
+        self.chunk_size = int(p('chunk_size', 1024 * 1024, 'MCAP chunk size soft limit (bytes)',
+                                low=1024, high=64 * 1024 * 1024))
+        self.compression = str(p('compression', 'zstd', 'chunk compression: none, zstd or lz4'))
+        self.report_period = float(p('report_period', 5.0,
+                                     'log the message counts this often while recording (s); 0 = never',
+                                     low=0.0, high=3600.0))
+        autostart = bool(p('autostart', False, 'start recording the default topics at start-up'))
 
         self._writer: Optional[McapRecordingWriter] = None
         self._recording_subscriptions: List[Any] = []

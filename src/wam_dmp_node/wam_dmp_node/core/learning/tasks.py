@@ -1,9 +1,9 @@
-"""Learning tasks of SPEC 8: named, YAML-parameterized rewards with synthetic demonstrations.
+"""Learning tasks of docs/design.md §8: named, YAML-parameterized rewards with synthetic demonstrations.
 
 Every reward is vectorized over the batch: ``reward(trajectories)`` takes a
 mapping arm -> Rollouts with arrays of shape (K, Nt, 7) and returns (K,).
 NaN anywhere in a rollout's trajectory propagates to its reward, which the
-policy update then rejects (SPEC 5.3).
+policy update then rejects (docs/design.md §5.3).
 """
 
 from __future__ import annotations
@@ -16,14 +16,15 @@ from typing import Any, Mapping
 
 import numpy as np
 import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
-from .demonstration import Demonstration, min_jerk_demonstration
+from wam_dmp_node.core.learning.demonstration import Demonstration, min_jerk_demonstration
 from wam_cell_description.kinematics import JOINT_NAMES, Cell, flange_positions, mirror_joint_map
 from wam_cell_description.kinematics import ARMS
 
 CONFIG_NAME = "tasks.yaml"
 PACKAGE = "wam_dmp_node"
-# Linear part of the joint mirror map (SPEC 3.2): velocities and accelerations map by signs.
+# Linear part of the joint mirror map (docs/design.md §3.2): velocities and accelerations map by signs.
 MIRROR_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
 
 
@@ -54,17 +55,16 @@ DEFAULT_FIELDS = frozenset(f.name for f in dataclasses.fields(TaskDefaults))
 
 
 def config_path() -> Path:
-    """Locate tasks.yaml: $WAM_TASKS_CONFIG, the source tree, then share/wam_dmp_node/config of ament prefixes."""
+    """Locate tasks.yaml: $WAM_TASKS_CONFIG, the installed share/wam_dmp_node/config, else the source tree."""
     candidates = []
     if os.environ.get("WAM_TASKS_CONFIG"):
         candidates.append(Path(os.environ["WAM_TASKS_CONFIG"]))
-    here = Path(__file__).resolve()
-    candidates.append(here.parents[2] / "config" / CONFIG_NAME)
-    # installed layout: <prefix>/lib/pythonX.Y/site-packages/wam_dmp_node/core/tasks.py
-    candidates.append(here.parents[5] / "share" / PACKAGE / "config" / CONFIG_NAME)
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if prefix:
-            candidates.append(Path(prefix) / "share" / PACKAGE / "config" / CONFIG_NAME)
+    try:
+        candidates.append(Path(get_package_share_directory(PACKAGE)) / "config" / CONFIG_NAME)
+    except PackageNotFoundError:
+        pass
+    # A plain checkout (the core runs without ROS): src/wam_dmp_node/config next to the package.
+    candidates.append(Path(__file__).resolve().parents[3] / "config" / CONFIG_NAME)
     for path in candidates:
         if path.is_file():
             return path
@@ -106,7 +106,7 @@ def accel_cost(accelerations: np.ndarray) -> np.ndarray:
 
 
 def mirrored_demonstration(demo: Demonstration) -> Demonstration:
-    """The other arm's demonstration through the exact joint mirror map of SPEC 3.2."""
+    """The other arm's demonstration through the exact joint mirror map of docs/design.md §3.2."""
     return Demonstration(
         demo.t,
         mirror_joint_map(demo.positions),
@@ -195,7 +195,7 @@ class Task(ABC):
         return ks.pop()
 
     def flange(self, arm: str, q: np.ndarray) -> np.ndarray:
-        """Flange positions in the world frame of the cell (SPEC 3.2)."""
+        """Flange positions in the world frame of the cell (docs/design.md §3.2)."""
         return flange_positions(q, base=self.cell.base(arm))
 
 
@@ -319,10 +319,10 @@ class CircleTask(Task):
 
 
 class SymmetricViaPointsTask(Task):
-    """SPEC 8: both flanges through via-points mirrored through the cell plane, plus an acceleration penalty.
+    """docs/design.md §8: both flanges through via-points mirrored through the cell plane, plus an acceleration penalty.
 
     R = -mean_{arm, j, axis} |p_arm(t_j) - P_arm,j| - c mean_{arm, joint} sum_t ydd^2,
-    P_right,j = mirror(P_left,j) through the symmetry plane n.p = offset (SPEC 7.1).
+    P_right,j = mirror(P_left,j) through the symmetry plane n.p = offset (docs/design.md §7.1).
     """
 
     name = "symmetric_via_points"

@@ -1,7 +1,7 @@
-"""Discrete DMPs: basis, regularized fitting and batch integration (SPEC 4.2–4.5).
+"""Discrete DMPs: basis, regularized fitting and batch integration (docs/design.md §4.2–4.5).
 
 Time is normalized by τ = Nt·dt (the thesis uses τ = 1 with T = 0:dt:1−dt).
-Integration is the semi-implicit Euler scheme of SPEC 4.4 (thesis 14–16), which
+Integration is the semi-implicit Euler scheme of docs/design.md §4.4 (thesis 14–16), which
 is linear in the forcing term; the model therefore precomputes its impulse
 response once and generates any batch of rollouts with a few matrix products.
 """
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .demonstration import Demonstration
+from wam_dmp_node.core.learning.demonstration import Demonstration
 
 # Below this |g − y0| the (g − y0) amplitude factor of (11) is ill-conditioned.
 _MIN_AMPLITUDE = 1e-6
@@ -20,7 +20,7 @@ _MIN_AMPLITUDE = 1e-6
 
 @dataclass(frozen=True)
 class DmpConfig:
-    """DMP hyper-parameters; defaults from the thesis main script (SPEC 4.2–4.3)."""
+    """DMP hyper-parameters; defaults from the thesis main script (docs/design.md §4.2–4.3)."""
 
     num_basis: int = 10
     alpha_z: float = 12.0
@@ -50,11 +50,11 @@ class Rollouts:
 
 
 def basis_matrix(num_steps: int, dt: float, tau: float, config: DmpConfig) -> np.ndarray:
-    """H (Nt, Nf), H_ij = h_j(x_i) with x_i = exp(−α_x i·dt/τ) (SPEC 4.2, (29–33)).
+    """H (Nt, Nf), H_ij = h_j(x_i) with x_i = exp(−α_x i·dt/τ) (docs/design.md §4.2, (29–33)).
 
     Centers C_j = exp(−α_x j/(Nf+1)), widths D_j = ((C_{j+1} − C_j)/0.55)²,
     D_Nf = D_{Nf−1}; h_j(x) = x φ_j(x)/Σ_k φ_k(x), φ_j(x) = exp(−(x − C_j)²/D_j)
-    (the corrected (32) of SPEC 4.6).
+    (the corrected (32) of docs/design.md §4.6).
     """
     if num_steps < 1 or not (dt > 0.0 and tau > 0.0):
         raise ValueError(f"need num_steps >= 1, dt > 0, tau > 0; got {num_steps}, {dt}, {tau}")
@@ -70,7 +70,7 @@ def basis_matrix(num_steps: int, dt: float, tau: float, config: DmpConfig) -> np
 
 
 def regularized_pinv(H: np.ndarray, lam: float) -> np.ndarray:
-    """A = Σ_k s_k/(s_k² + λ²) v_k u_kᵀ, the Tikhonov pseudo-inverse (SPEC 4.3, `pesos`)."""
+    """A = Σ_k s_k/(s_k² + λ²) v_k u_kᵀ, the Tikhonov pseudo-inverse (docs/design.md §4.3, `pesos`)."""
     H = np.asarray(H, dtype=float)
     if H.ndim != 2:
         raise ValueError(f"H must be 2-D, got shape {H.shape}")
@@ -86,7 +86,7 @@ def _euler_steps(
     y0: np.ndarray, yd0: np.ndarray, ydd0: np.ndarray, goal: np.ndarray,
     forcing: np.ndarray, tau: float, dt: float, config: DmpConfig,
 ) -> Rollouts:
-    """SPEC 4.4 on a batch (K, Nt, d); used to build the model's impulse response."""
+    """docs/design.md §4.4 on a batch (K, Nt, d); used to build the model's impulse response."""
     k, nt, d = forcing.shape
     pos = np.empty((k, nt, d))
     vel = np.empty((k, nt, d))
@@ -102,7 +102,7 @@ def _euler_steps(
 
 @dataclass(frozen=True, eq=False)
 class DmpModel:
-    """A fitted d-DOF DMP (SPEC 4.2–4.5); build it with `fit_dmp`.
+    """A fitted d-DOF DMP (docs/design.md §4.2–4.5); build it with `fit_dmp`.
 
     theta0 stacks joints in blocks, θ[j·Nf + i] = w_{i,j} (34–35).
     """
@@ -120,7 +120,7 @@ class DmpModel:
     theta0: np.ndarray
     target_forcing: np.ndarray
     fit_rms: float = float("nan")
-    # Impulse response of SPEC 4.4: state_i = free_i + Σ_m L[i, m] f_m per joint.
+    # Impulse response of docs/design.md §4.4: state_i = free_i + Σ_m L[i, m] f_m per joint.
     _free: Rollouts = field(init=False, repr=False)
     _impulse: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False)
     _basis_response: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False)
@@ -156,7 +156,7 @@ class DmpModel:
 
     @property
     def amplitude(self) -> np.ndarray:
-        """Per-joint factor on the forcing term: (g − y0) if amplitude_scaling, else 1 (SPEC 4.2)."""
+        """Per-joint factor on the forcing term: (g − y0) if amplitude_scaling, else 1 (docs/design.md §4.2)."""
         if self.config.amplitude_scaling:
             return self.goal - self.y0
         return np.ones(self.num_dofs)
@@ -181,7 +181,7 @@ class DmpModel:
         return self._batch(self.H @ self._weights(theta))
 
     def integrate_forcing(self, forcing: np.ndarray) -> Rollouts:
-        """Integrate forcing terms (K, Nt, d) by SPEC 4.4, f_{i−1} driving step i.
+        """Integrate forcing terms (K, Nt, d) by docs/design.md §4.4, f_{i−1} driving step i.
 
         Exact linear form of the semi-implicit Euler loop; a (Nt, d) input is
         treated as K = 1.
@@ -196,14 +196,14 @@ class DmpModel:
         return Rollouts(*(self._batch(L @ cols) + base for base, L in zip(free, self._impulse)))
 
     def integrate(self, theta: np.ndarray) -> Rollouts:
-        """Rollouts of parameter vectors θ, (K, d·Nf) or (d·Nf,) (SPEC 4.4–4.5)."""
+        """Rollouts of parameter vectors θ, (K, d·Nf) or (d·Nf,) (docs/design.md §4.4–4.5)."""
         w = self._weights(theta)
         free = (self._free.positions, self._free.velocities, self._free.accelerations)
         return Rollouts(*(self._batch(G @ w) + base for base, G in zip(free, self._basis_response)))
 
 
 def target_forcing(demo: Demonstration, tau: float, config: DmpConfig) -> np.ndarray:
-    """f_i = τ²ÿ_i − α_z(β_z(g − y_i) − τẏ_i), g = last demo position (SPEC 4.2), (Nt, d)."""
+    """f_i = τ²ÿ_i − α_z(β_z(g − y_i) − τẏ_i), g = last demo position (docs/design.md §4.2), (Nt, d)."""
     g = demo.positions[-1]
     return tau**2 * demo.accelerations - config.alpha_z * (
         config.beta_z * (g - demo.positions) - tau * demo.velocities
@@ -211,7 +211,7 @@ def target_forcing(demo: Demonstration, tau: float, config: DmpConfig) -> np.nda
 
 
 def fit_dmp(demo: Demonstration, config: DmpConfig | None = None) -> DmpModel:
-    """Fit W = A F with A the Tikhonov pseudo-inverse of H (SPEC 4.3, thesis `pesos`)."""
+    """Fit W = A F with A the Tikhonov pseudo-inverse of H (docs/design.md §4.3, thesis `pesos`)."""
     config = DmpConfig() if config is None else config
     if not demo.is_uniform:
         raise ValueError("demonstration samples are not equally spaced; resample() it first")

@@ -1,4 +1,4 @@
-"""Rollout backends of the learner (SPEC 9.3): planned trajectories in, measured trajectories out.
+"""Rollout backends of the learner (docs/design.md §9.3): planned trajectories in, measured trajectories out.
 
 `kinematic` needs no backend (the reward uses the plan). `sim` sends whole batches to
 the sim bridge's fast service; `robot` plays each rollout on the arms' trajectory
@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from wam_dmp_node.core.dmp import Rollouts
+from wam_dmp_node.core.learning.dmp import Rollouts
 from wam_cell_description.kinematics import JOINT_NAMES, VELOCITY_LIMITS
 from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
 from wam_cell_description.motion import sampled_min_jerk_move
@@ -28,7 +28,6 @@ from wam_cell_description.ros.conversions import (joint_state_arrays, sampled_tr
                                                   trajectory_arrays, trajectory_duration)
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
-from wam_cell_description.kinematics import ARMS
 
 Trajectories = Mapping[str, Rollouts]
 DISCOVERY_TIMEOUT = 10.0  # s, for a new subscription to match the driver's publisher
@@ -96,7 +95,7 @@ class SimBackend:
             positions, velocities = [], []
             for k, measured in enumerate(response.measured):
                 if not response.valid[k]:
-                    # Not executed: NaN makes its reward NaN, and the update rejects it (SPEC 5.3).
+                    # Not executed: NaN makes its reward NaN, and the update rejects it (docs/design.md §5.3).
                     self.node.get_logger().warning(f'rollout {k} rejected by the sim: {response.rollout_messages[k]}')
                     positions.append(np.full((nt, 7), np.nan))
                     velocities.append(np.full((nt, 7), np.nan))
@@ -121,7 +120,7 @@ class _Recording:
 class RobotBackend:
     """Each rollout in real time on /<arm>/wam/joint_trajectory; the reward uses the recorded joint_states.
 
-    Before a rollout every arm's command is validated (SPEC 11) and the arms are moved
+    Before a rollout every arm's command is validated (docs/design.md §11) and the arms are moved
     slowly to its start pose. With dry_run the commands are validated and logged but
     not sent, and the plan stands in for the measurement.
     """
@@ -191,7 +190,7 @@ class RobotBackend:
             time.sleep(0.02)
 
     def _validate(self, arm: str, msg: JointTrajectory, measured: np.ndarray | None) -> None:
-        """SPEC 11 checks of one command; raises TrajectoryRejected with the reason."""
+        """docs/design.md §11 checks of one command; raises TrajectoryRejected with the reason."""
         t, q, qd, qdd = trajectory_arrays(msg)
         validate_trajectory(msg.joint_names, t, q, qd, qdd, measured, expected_names=self.joint_names[arm],
                             start_tolerance=self.start_tolerance)
@@ -272,7 +271,7 @@ class RobotBackend:
                 for arm, msg in commands.items():
                     self._validate(arm, msg, None)
             except TrajectoryRejected as error:
-                # Not executed: NaN makes its reward NaN, and the update rejects it (SPEC 5.3, 7.3).
+                # Not executed: NaN makes its reward NaN, and the update rejects it (docs/design.md §5.3, 7.3).
                 self.node.get_logger().warning(f'rollout {i + 1}/{k} not executed: {arm}: {error}')
                 for arm in trajectories:
                     out[arm][0][i], out[arm][1][i] = np.nan, np.nan

@@ -1,4 +1,4 @@
-"""The ``replay`` node: plays an MCAP demonstration back (SPEC 9.2, 10).
+"""The ``replay`` node: plays an MCAP demonstration back (docs/design.md §9.2, 10).
 
 Mode ``topics`` republishes every recorded message (serialized bytes, unchanged) on its topic,
 optionally remapped, with the recorded log-time spacing divided by ``rate``; a dedicated thread
@@ -16,14 +16,14 @@ from __future__ import annotations
 import gc
 import sys
 import threading
+from functools import partial
 import time
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration as RclpyDuration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -31,13 +31,17 @@ from trajectory_msgs.msg import JointTrajectory
 from wam_cell_description.kinematics import VELOCITY_LIMITS
 from wam_cell_description.trajectory_validation import (DEFAULT_LIMIT_MARGIN, measured_start, slowest,
                                                      time_scale_needed)
-from wam_dmp_node.core.mcap_io import load_joint_state_demo, read_info, read_messages
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 from wam_cell_description.ros.conversions import joint_state_arrays, trajectory_duration, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
-from wam_dmp_node.recorder_node import message_class
+from wam_cell_description.ros.parameters import declare, declare_string_list
+from wam_cell_description.kinematics import ARMS
+from wam_dmp_node.nodes.recorder_node import message_class
 from wam_cell_description import driver_interface as driver
 
 MODES = ('topics', 'trajectory')
+ACK_TIMEOUT = 5.0  # s: the wait for reliable subscribers to acknowledge the last messages
 START_MOVE_SPEED = 0.5  # fraction of the WAM velocity limits for the move to the demonstration's start
 
 
@@ -71,59 +75,38 @@ class ReplayNode(Node):
 
     def __init__(self) -> None:
         super().__init__('replay')
-        p = self.declare_parameter
-        self.file = str(p('file', '', ParameterDescriptor(
-            description='MCAP file to replay')).value)
-        self.rate = float(p('rate', 1.0, ParameterDescriptor(
-            description='playback speed factor (2.0 = twice as fast)')).value)
-        self.loop = bool(p('loop', False, ParameterDescriptor(
-            description='start again at the end instead of exiting')).value)
-        remap = p('remap', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description="output topic remaps, 'from:=to'")).value or []
-        self.start_offset = float(p('start_offset', 0.0, ParameterDescriptor(
-            description='skip this many seconds at the start of the recording')).value)
-        self.mode = str(p('mode', 'topics', ParameterDescriptor(
-            description='topics: republish the recording; trajectory: command the arms'))
-            .value)
-        topics = p('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description='recorded topics to replay (empty = all)')).value or []
-        self.wait_for_subscribers = float(p('wait_for_subscribers', 2.0, ParameterDescriptor(
-            description='seconds to wait for a subscriber on each output topic')).value)
-        self.delay = float(p('delay', 1.0, ParameterDescriptor(
-            description='pause after the subscribers appear, before playing (s); lets the '
-                        'subscribers finish matching so the first messages are not lost'))
-            .value)
-        self.queue_depth = int(p('queue_depth', 100, ParameterDescriptor(
-            description='publisher history depth')).value)
-        self.arms = list(p('arms', ['left', 'right'], ParameterDescriptor(
-            description='arms commanded in trajectory mode')).value)
-        self.trajectory_dt = float(p('trajectory_dt', 0.02, ParameterDescriptor(
-            description='spacing of the trajectory points (s)')).value)
-        self.start_move_duration = float(p('start_move_duration', 3.0, ParameterDescriptor(
-            description='time to move from the measured pose to the demonstration start (s)'))
-            .value)
-        self.time_scaling = bool(p('time_scaling', True, ParameterDescriptor(
-            description='trajectory mode: slow a demonstration faster than the arm down uniformly '
-                        '(false: refuse it)')).value)
-        self.limit_margin = float(p('limit_margin', DEFAULT_LIMIT_MARGIN, ParameterDescriptor(
-            description='time-scaled motions use at most this fraction of the velocity and '
-                        'acceleration limits')).value)
+        p = partial(declare, self)
+        self.file = str(p('file', '', 'MCAP file to replay'))
+        self.rate = float(p('rate', 1.0, 'playback speed factor (2.0 = twice as fast)', low=0.01, high=100.0))
+        self.loop = bool(p('loop', False, 'start again at the end instead of exiting'))
+        remap = declare_string_list(self, 'remap', None, "output topic remaps, 'from:=to'")
+        self.start_offset = float(p('start_offset', 0.0, 'skip this many seconds at the start of the recording',
+                                    low=0.0))
+        self.mode = str(p('mode', 'topics', 'topics: republish the recording; trajectory: command the arms'))
+        topics = declare_string_list(self, 'topics', None, 'recorded topics to replay (empty = all)')
+        self.wait_for_subscribers = float(p('wait_for_subscribers', 2.0,
+                                            'seconds to wait for a subscriber on each output topic',
+                                            low=0.0, high=600.0))
+        self.delay = float(p('delay', 1.0, 'pause after the subscribers appear, before playing (s); lets the '
+                                           'subscribers finish matching so the first messages are not lost',
+                             low=0.0, high=600.0))
+        self.queue_depth = int(p('queue_depth', 100, 'publisher history depth', low=1, high=100_000))
+        self.arms = declare_string_list(self, 'arms', list(ARMS), 'arms commanded in trajectory mode')
+        self.trajectory_dt = float(p('trajectory_dt', 0.02, 'spacing of the trajectory points (s)',
+                                     low=0.002, high=1.0))
+        self.start_move_duration = float(p('start_move_duration', 3.0,
+                                           'time to move from the measured pose to the demonstration start (s)',
+                                           low=0.0, high=600.0))
+        self.time_scaling = bool(p('time_scaling', True, 'trajectory mode: slow a demonstration faster than the '
+                                                         'arm down uniformly (false: refuse it)'))
+        self.limit_margin = float(p('limit_margin', DEFAULT_LIMIT_MARGIN, 'time-scaled motions use at most this '
+                                    'fraction of the velocity and acceleration limits', low=0.01, high=1.0))
 
         if not self.file:
             raise ValueError("parameter 'file' is required")
-        if not self.rate > 0.0:
-            raise ValueError(f'rate must be positive, got {self.rate}')
-        if self.start_offset < 0.0:
-            raise ValueError(f'start_offset must be >= 0, got {self.start_offset}')
         if self.mode not in MODES:
             raise ValueError(f'mode must be one of {MODES}, got {self.mode!r}')
-        if self.delay < 0.0:
-            raise ValueError(f'delay must be >= 0, got {self.delay}')
-        if not self.trajectory_dt > 0.0:
-            raise ValueError(f'trajectory_dt must be positive, got {self.trajectory_dt}')
-        if not 0.0 < self.limit_margin <= 1.0:
-            raise ValueError(f'limit_margin must be in (0, 1], got {self.limit_margin}')
-        self.remap = parse_remap(list(remap))
+        self.remap = parse_remap(remap)
         self.info = read_info(self.file)
         self.topics = list(topics) or list(self.info.channels)
         unknown = [t for t in self.topics if t not in self.info.channels]
@@ -238,7 +221,15 @@ class ReplayNode(Node):
                     return
                 self._pub_list[pub_index].publish(data)
             if not self.loop:
+                self._await_acks(self._pub_list)
                 return
+
+    def _await_acks(self, publishers) -> None:
+        """Before exiting, give reliable subscribers a bounded time to acknowledge the last messages."""
+        for pub in publishers:
+            if not pub.wait_for_all_acked(RclpyDuration(seconds=ACK_TIMEOUT)):
+                self.get_logger().warning(f'{pub.topic_name}: not every message acknowledged within '
+                                          f'{ACK_TIMEOUT:g} s')
 
     # ------------------------------------------------------------------ trajectory mode
     def _prepare_trajectories(self) -> None:

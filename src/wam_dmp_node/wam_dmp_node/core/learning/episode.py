@@ -1,10 +1,10 @@
-"""The learning episode loop (SPEC 5, 6, 7.3, 9.3): sample, integrate, execute, reward, update.
+"""The learning episode loop (docs/design.md §5, 6, 7.3, 9.3): sample, integrate, execute, reward, update.
 
 One `Episode.step()` is one policy update of the thesis's `policy`/`policyREPS`
 scripts: N_k rollouts are sampled from N(mu, Sigma), turned into forcing terms
 (full weights, eq 40; or a coordination matrix, eq 42 plus the Sigma_f
-exploration of SPEC 6; or the leader arm of a symmetric pair with the
-follower derived by its mirror, SPEC 7.3), integrated (SPEC 4.4), optionally
+exploration of docs/design.md §6; or the leader arm of a symmetric pair with the
+follower derived by its mirror, docs/design.md §7.3), integrated (docs/design.md §4.4), optionally
 executed by a backend, rewarded, and the policy is updated by REPS or WMLPS;
 then Omega is re-estimated and the policy projected (45-47), and the mean is
 evaluated for the learning curve.
@@ -21,18 +21,18 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from . import coordination
-from .demonstration import Demonstration
-from .dmp import DmpConfig, Rollouts, fit_dmp
-from .policy import GaussianPolicy, repair_spd, reps_weights, wmlps_weights
-from .symmetry import FollowerMap, choose_variety, fit_all
-from .tasks import ARMS, Task, get_task
+from wam_dmp_node.core.learning import coordination
+from wam_dmp_node.core.learning.demonstration import Demonstration
+from wam_dmp_node.core.learning.dmp import DmpConfig, Rollouts, fit_dmp
+from wam_dmp_node.core.learning.policy import GaussianPolicy, repair_spd, reps_weights, wmlps_weights
+from wam_dmp_node.core.learning.symmetry import FollowerMap, choose_variety, fit_all
+from wam_dmp_node.core.learning.tasks import ARMS, Task, get_task
 
 ALGORITHMS = ("reps", "wmlps")
 REDUCTIONS = ("none", "coordination", "symmetry")
 ARM_DOFS = 7
 STATE_VERSION = 1
-MIN_EIGENVALUE = 1e-8  # covariance floor after the projection (47), as the policy update's (SPEC 5.1)
+MIN_EIGENVALUE = 1e-8  # covariance floor after the projection (47), as the policy update's (docs/design.md §5.1)
 
 Trajectories = dict[str, Rollouts]
 Executor = Callable[[Trajectories], Mapping[str, Rollouts]]
@@ -133,7 +133,7 @@ class EpisodeConfig:
 
 @dataclass(frozen=True)
 class UpdateRecord:
-    """One point of the learning curve (SPEC 5, 9.2 EpisodeProgress)."""
+    """One point of the learning curve (docs/design.md §5, 9.2 EpisodeProgress)."""
 
     update: int
     rollouts: int
@@ -153,7 +153,7 @@ class UpdateRecord:
 
 
 def _stack(demos: list[Demonstration], names: list[str]) -> Demonstration:
-    """Joint-wise concatenation of per-arm demonstrations (the stacked 14-DOF system of SPEC 6)."""
+    """Joint-wise concatenation of per-arm demonstrations (the stacked 14-DOF system of docs/design.md §6)."""
     if len(demos) == 1:
         return demos[0]
     return Demonstration(
@@ -173,11 +173,11 @@ def _finite_stats(values: np.ndarray) -> tuple[float, float, float]:
 
 
 class Episode:
-    """A policy-search episode on one task (SPEC 5-7), deterministic for a seed.
+    """A policy-search episode on one task (docs/design.md §5–7), deterministic for a seed.
 
     demonstrations: arm -> Demonstration (e.g. from a recording); default the
     task's synthetic ones. execute: a backend turning planned trajectories
-    (arm -> Rollouts) into measured ones (SPEC 9.3); default identity (the
+    (arm -> Rollouts) into measured ones (docs/design.md §9.3); default identity (the
     kinematic backend). The reward of the mean goes through it as well.
     """
 
@@ -236,7 +236,7 @@ class Episode:
                 raise ValueError("both arms' demonstrations must share one time grid; resample them first")
 
     def _follower_map(self) -> FollowerMap:
-        """Fit the demo's symmetry (48) and build the follower's derivation (SPEC 7.3)."""
+        """Fit the demo's symmetry (48) and build the follower's derivation (docs/design.md §7.3)."""
         leader, follower = self.config.leader, self.follower
         p = {a: self.task.flange(a, self.demonstrations[a].positions) for a in ARMS}
         fits = fit_all(p[leader], p[follower])
@@ -259,7 +259,7 @@ class Episode:
         """Joint-space weights (K, d*Nf) of latent weights: (Omega kron I_Nf) theta + xi.
 
         H times that is eq 42's f_i = Omega (I_r kron h(x_i)^T) theta plus the Sigma_f term of
-        SPEC 6, so the rollouts integrate through the model's cheap basis response.
+        docs/design.md §6, so the rollouts integrate through the model's cheap basis response.
         """
         if self.omega is None:
             return theta
@@ -286,7 +286,7 @@ class Episode:
 
     def _follower_rollouts(self, q: np.ndarray) -> Rollouts:
         """Follower velocities/accelerations by backward differences, the relation the DMP integration
-        (SPEC 4.4) itself satisfies, so the exact joint map reproduces the mirrored derivatives."""
+        (docs/design.md §4.4) itself satisfies, so the exact joint map reproduces the mirrored derivatives."""
         demo = self.demonstrations[self.follower]
         dt = self.model.dt
         vel = np.empty_like(q)
@@ -298,7 +298,7 @@ class Episode:
         return Rollouts(q, vel, acc)
 
     def _rewards(self, planned: Rollouts) -> tuple[np.ndarray, np.ndarray]:
-        """Rewards (K,) and validity; invalid rollouts are not executed and get NaN (SPEC 5.3, 7.3)."""
+        """Rewards (K,) and validity; invalid rollouts are not executed and get NaN (docs/design.md §5.3, 7.3)."""
         trajectories, valid = self._assemble(planned)
         rewards = np.full(valid.size, np.nan)
         if not valid.any():

@@ -1,9 +1,9 @@
-"""Coordination-matrix dimensionality reduction (SPEC 6, thesis §5.1, `policyREPS`).
+"""Coordination-matrix dimensionality reduction (docs/design.md §6, thesis §5.1, `policyREPS`).
 
 Forcing terms are generated in r latent dimensions through Ω (d×r, orthonormal
 columns), f_i = Ω (I_r ⊗ h(x_i)ᵀ) θ (42). Unlike the thesis code, rollouts add
 joint-space exploration (I_d ⊗ h(x_i)ᵀ) ξ, ξ ~ N(0, σ_f² I) (eq 43's Σ_f), so
-the re-estimated Ω (45) can leave its initial span (SPEC 6).
+the re-estimated Ω (45) can leave its initial span (docs/design.md §6).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dmp import DmpModel
+from wam_dmp_node.core.learning.dmp import DmpModel
 
 
 def _principal_directions(
@@ -45,12 +45,12 @@ def _principal_directions(
 
 
 def init_coordination(forcing: np.ndarray, latent_dims: int, center: bool = False) -> np.ndarray:
-    """Ω (d, r) from the demo forcing terms (Nt, d) by SVD of F̄ (44); centring off by default (SPEC 4.6)."""
+    """Ω (d, r) from the demo forcing terms (Nt, d) by SVD of F̄ (44); centring off by default (docs/design.md §4.6)."""
     return _principal_directions(forcing, latent_dims, center, None)
 
 
 def latent_weights(model: DmpModel, omega: np.ndarray, forcing: np.ndarray | None = None) -> np.ndarray:
-    """θ0 (r·Nf,): least-squares fit by the basis of z_i = Ω⁺ f_i (SPEC 6, thesis `policyREPS`).
+    """θ0 (r·Nf,): least-squares fit by the basis of z_i = Ω⁺ f_i (docs/design.md §6, thesis `policyREPS`).
 
     `forcing` (Nt, d) defaults to the model's fitted forcing H W (the thesis's
     new_f); since it lies in span(H), θ0 is then (Ω⁺ ⊗ I_Nf) θ_model.
@@ -101,7 +101,7 @@ def reestimate(
 
 
 def projection_matrix(omega_old: np.ndarray, omega_new: np.ndarray, num_basis: int) -> np.ndarray:
-    """M = (Ω̂ᵀ Ω) ⊗ I_Nf, new → old latent weights (SPEC 6; exact for orthonormal Ω̂)."""
+    """M = (Ω̂ᵀ Ω) ⊗ I_Nf, new → old latent weights (docs/design.md §6; exact for orthonormal Ω̂)."""
     omega_old, omega_new = _check_omega(omega_old), _check_omega(omega_new)
     if omega_old.shape != omega_new.shape:
         raise ValueError(f"Omega shapes differ: {omega_old.shape} vs {omega_new.shape}")
@@ -125,7 +125,7 @@ def project(mean_hat: np.ndarray, cov_hat: np.ndarray, M: np.ndarray) -> tuple[n
 
 @dataclass(frozen=True)
 class ExplorationSchedule:
-    """σ_f² decaying per update: σ_f²(u) = sigma_f_sq · decay^u (SPEC 6)."""
+    """σ_f² decaying per update: σ_f²(u) = sigma_f_sq · decay^u (docs/design.md §6)."""
 
     sigma_f_sq: float = 100.0
     decay: float = 0.9

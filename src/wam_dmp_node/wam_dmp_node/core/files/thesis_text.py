@@ -1,10 +1,10 @@
-"""The thesis's demonstration text format (``FullData.txt``) and its conversion to MCAP (SPEC 10).
+"""The thesis's demonstration text format (``FullData.txt``) and its conversion to MCAP (docs/design.md §10).
 
 ``FullData.txt`` is a whitespace-separated numeric table read by the thesis's ``load`` call,
 one row per sample with 43 columns: time, q1(7), q2(7), qd1(7), qd2(7), qdd1(7), qdd2(7), where
 1 and 2 are the two arms (the thesis scripts take ``Q1 = Qtot(:, [1:8, 16:22, 30:36])`` and
 ``Q2 = Qtot(:, [1, 9:15, 23:29, 37:43])``).  Arm 1 is the left arm (the world frame's arm,
-SPEC 3.2) and arm 2 the right one.
+docs/design.md §3.2) and arm 2 the right one.
 
 In MCAP each arm becomes sensor_msgs/JointState on ``/<arm>/wam/joint_states`` (positions and
 velocities, stamped with the sample time) plus trajectory_msgs/JointTrajectoryPoint on
@@ -20,7 +20,11 @@ from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .mcap_io import JOINT_STATE_TYPE, McapRecordingWriter, read_messages
+from wam_dmp_node.core.files.mcap_types import JOINT_STATE_TYPE
+
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+
+from wam_dmp_node.core.files.mcap_reader import read_messages
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS, JOINT_NAMES
 
@@ -187,7 +191,7 @@ def mcap_to_full_data(path: os.PathLike | str, *, arms: Sequence[str] = ARMS,
 
     The time column is the first arm's stamps minus ``start_time_ns`` (None: minus the first
     stamp).  The second arm is linearly interpolated onto the first arm's times when they
-    differ.  Missing velocities or accelerations are central differences (SPEC 4.1).
+    differ.  Missing velocities or accelerations are central differences (docs/design.md §4.1).
     """
     path = Path(path)
     series = [_arm_series(path, arm, joint_names) for arm in arms]
