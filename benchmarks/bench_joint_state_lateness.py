@@ -21,8 +21,8 @@ import json
 import os
 import pathlib
 import random
-import struct
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -31,15 +31,15 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
-INSTALL = ROOT / "ros_ws" / "install"
-ARMS = ("left", "right")
-TARGETS = {"idle": (2.5, 10.0), "loaded": (4.0, None)}  # (p99 ms, max ms)
-SCENARIOS = ("idle", "idle_rt", "profile", "profile_rt", "hogs", "hogs_rt")
+RESULTS = ROOT / 'benchmarks' / 'results'
+INSTALL = ROOT / 'ros_ws' / 'install'
+ARMS = ('left', 'right')
+TARGETS = {'idle': (2.5, 10.0), 'loaded': (4.0, None)}  # (p99 ms, max ms)
+SCENARIOS = ('idle', 'idle_rt', 'profile', 'profile_rt', 'hogs', 'hogs_rt')
 
 
 def _exe(package: str, name: str) -> str:
-    return str(INSTALL / package / "lib" / package / name)
+    return str(INSTALL / package / 'lib' / package / name)
 
 
 def _start(cmd: list[str]) -> subprocess.Popen:
@@ -66,12 +66,12 @@ def lateness_figures(received_ns: np.ndarray, stamps_ns: np.ndarray, dt: float) 
     late_ms = (received - expected - offset) * 1e3
     span = int(ticks[-1] - ticks[0]) + 1
     return {
-        "messages": int(len(ticks)),
-        "missing_ticks": int(span - len(np.unique(ticks))),
-        "lateness_p50_ms": float(np.percentile(late_ms, 50)),
-        "lateness_p99_ms": float(np.percentile(late_ms, 99)),
-        "lateness_max_ms": float(np.max(late_ms)),
-        "real_time_factor": float((ticks[-1] - ticks[0]) * dt / (received[-1] - received[0])),
+        'messages': int(len(ticks)),
+        'missing_ticks': int(span - len(np.unique(ticks))),
+        'lateness_p50_ms': float(np.percentile(late_ms, 50)),
+        'lateness_p99_ms': float(np.percentile(late_ms, 99)),
+        'lateness_max_ms': float(np.max(late_ms)),
+        'real_time_factor': float((ticks[-1] - ticks[0]) * dt / (received[-1] - received[0])),
     }
 
 
@@ -79,10 +79,10 @@ def _recorded_missing_ticks(folder: pathlib.Path) -> dict:
     """Per arm: ticks between the first and last recorded joint_states that the recorder lacks."""
     from wam_dmp_node.core.files.mcap_reader import read_messages
 
-    files = sorted(folder.glob("*.mcap"))
+    files = sorted(folder.glob('*.mcap'))
     missing = {}
     for arm in ARMS:
-        stamps = [rec.message.header.stamp for rec in read_messages(files[-1], topics=[f"/{arm}/wam/joint_states"])]
+        stamps = [rec.message.header.stamp for rec in read_messages(files[-1], topics=[f'/{arm}/wam/joint_states'])]
         ticks = np.unique([round((s.sec + 1e-9 * s.nanosec) / 0.002) for s in stamps])
         missing[arm] = int(ticks[-1] - ticks[0] + 1 - len(ticks))
     return missing
@@ -92,6 +92,7 @@ def _rollout_request(srv_type):
     """A batch of 10 smooth one-second two-arm rollouts, as the learner's sim backend sends."""
     from builtin_interfaces.msg import Duration
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
     from wam_learning_msgs.msg import BimanualTrajectory
 
     req = srv_type.Request()
@@ -100,14 +101,18 @@ def _rollout_request(srv_type):
     q0 = np.array([1.2, 0.5, 0.2, 1.5, 0.1, 0.2, 0.1])
     for _ in range(10):
         r = BimanualTrajectory()
-        for arm, sign in (("left", 1.0), ("right", -1.0)):
-            jt = JointTrajectory(joint_names=[f"wam_j{i}" for i in range(1, 8)])
-            base = q0 if arm == "left" else q0 * np.array([-1, 1, -1, 1, -1, 1, -1]) + np.array([np.pi, 0, 0, 0, 0, 0, 0])
+        for arm, sign in (('left', 1.0), ('right', -1.0)):
+            jt = JointTrajectory(joint_names=[f'wam_j{i}' for i in range(1, 8)])
+            base = (
+                q0 if arm == 'left' else q0 * np.array([-1, 1, -1, 1, -1, 1, -1]) + np.array([np.pi, 0, 0, 0, 0, 0, 0])
+            )
             for ti, si in zip(t, s):
-                jt.points.append(JointTrajectoryPoint(
-                    positions=(base + sign * 0.3 * si).tolist(),
-                    time_from_start=Duration(sec=int(ti), nanosec=int(round((ti % 1) * 1e9)) % 1_000_000_000),
-                ))
+                jt.points.append(
+                    JointTrajectoryPoint(
+                        positions=(base + sign * 0.3 * si).tolist(),
+                        time_from_start=Duration(sec=int(ti), nanosec=int(round((ti % 1) * 1e9)) % 1_000_000_000),
+                    )
+                )
             setattr(r, arm, jt)
         req.rollouts.append(r)
     req.sample_dt = 0.01
@@ -119,51 +124,68 @@ def run(scenario: str, seconds: float) -> dict:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    load, realtime = scenario.removesuffix("_rt"), scenario.endswith("_rt")
-    bridge_args = ["--ros-args", "-p", f"realtime_priority:={50 if realtime else 0}"]
-    procs = [_start([_exe("wam_sim_bridge", "sim_bridge"), *bridge_args])]
+
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    load, realtime = scenario.removesuffix('_rt'), scenario.endswith('_rt')
+    bridge_args = ['--ros-args', '-p', f'realtime_priority:={50 if realtime else 0}']
+    procs = [_start([_exe('wam_sim_bridge', 'sim_bridge'), *bridge_args])]
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("joint_state_lateness_bench", context=context)
+    node = rclpy.create_node('joint_state_lateness_bench', context=context)
     samples = {a: [] for a in ARMS}
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     subscriptions = {}
     for arm in ARMS:
+
         def on_state(raw: bytes, info, arm=arm):
             # Serialized CDR: a 4-byte encapsulation header, then header.stamp (int32 sec, uint32
             # nanosec). Reading the stamp alone, and taking every waiting message in one callback,
             # keeps this instrument light on a loaded machine.
             while True:
-                sec, nanosec = struct.unpack_from("<iI", raw, 4)
-                samples[arm].append((info["source_timestamp"], info["received_timestamp"],
-                                     sec * 1_000_000_000 + nanosec))
+                sec, nanosec = struct.unpack_from('<iI', raw, 4)
+                samples[arm].append(
+                    (info['source_timestamp'], info['received_timestamp'], sec * 1_000_000_000 + nanosec)
+                )
                 sub = subscriptions[arm]
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, True)
                 if taken is None:
                     return
                 raw, info = taken
-        subscriptions[arm] = node.create_subscription(JointState, f"/{arm}/wam/joint_states", on_state, qos, raw=True)
+
+        subscriptions[arm] = node.create_subscription(JointState, f'/{arm}/wam/joint_states', on_state, qos, raw=True)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    recording = tempfile.mkdtemp(prefix="lateness_bench_")
+    recording = tempfile.mkdtemp(prefix='lateness_bench_')
     try:
         deadline = time.monotonic() + 60.0
         while min(len(v) for v in samples.values()) < 500 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         if min(len(v) for v in samples.values()) < 500:
-            raise RuntimeError("sim_bridge joint_states did not arrive within 60 s")
-        if load == "profile":
-            procs.append(_start([_exe("wam_dmp_node", "recorder"), "--ros-args", "-p", f"output_dir:={recording}",
-                                 "-p", "use_sim_time:=true", "-p", "autostart:=true"]))
-            procs.append(_start([_exe("wam_sim_bridge", "virtual_teacher"), "--ros-args",
-                                 "-p", f"duration:={seconds}"]))
+            raise RuntimeError('sim_bridge joint_states did not arrive within 60 s')
+        if load == 'profile':
+            procs.append(
+                _start(
+                    [
+                        _exe('wam_dmp_node', 'recorder'),
+                        '--ros-args',
+                        '-p',
+                        f'output_dir:={recording}',
+                        '-p',
+                        'use_sim_time:=true',
+                        '-p',
+                        'autostart:=true',
+                    ]
+                )
+            )
+            procs.append(
+                _start([_exe('wam_sim_bridge', 'virtual_teacher'), '--ros-args', '-p', f'duration:={seconds}'])
+            )
             # The learner's part: batch after batch, from a process of its own (not this instrument).
-            procs.append(_start([sys.executable, __file__, "--rollout-load", str(seconds + 5.0)]))
-        elif load == "hogs":
-            procs += [_start([sys.executable, "-c", "while 1: pass"]) for _ in range(2)]
+            procs.append(_start([sys.executable, __file__, '--rollout-load', str(seconds + 5.0)]))
+        elif load == 'hogs':
+            procs += [_start([sys.executable, '-c', 'while 1: pass']) for _ in range(2)]
         for arm in ARMS:
             samples[arm].clear()
         t0 = time.monotonic()
@@ -177,44 +199,47 @@ def run(scenario: str, seconds: float) -> dict:
         rclpy.shutdown(context=context)
         for proc in reversed(procs):
             _stop(proc)
-    result = {"scenario": scenario, "seconds": seconds, "realtime_priority": realtime}
-    if load == "profile":
-        result["recorder_missing_ticks"] = _recorded_missing_ticks(pathlib.Path(recording))
+    result = {'scenario': scenario, 'seconds': seconds, 'realtime_priority': realtime}
+    if load == 'profile':
+        result['recorder_missing_ticks'] = _recorded_missing_ticks(pathlib.Path(recording))
     for arm in ARMS:
         arr = np.array(samples[arm], dtype=np.int64)
         result[arm] = lateness_figures(arr[:, 0], arr[:, 2], 0.002)
-        result[arm]["received"] = lateness_figures(arr[:, 1], arr[:, 2], 0.002)
-    p99_target, max_target = TARGETS["idle" if load == "idle" else "loaded"]
-    result["target"] = f"p99 <= {p99_target} ms" + (f", max <= {max_target} ms" if max_target else ", no tick missing")
-    result["met"] = all(result.get("recorder_missing_ticks", {}).get(a, 0) == 0 for a in ARMS) and all(
-        result[a]["lateness_p99_ms"] <= p99_target
-        and (result[a]["lateness_max_ms"] <= max_target if max_target else result[a]["missing_ticks"] == 0)
+        result[arm]['received'] = lateness_figures(arr[:, 1], arr[:, 2], 0.002)
+    p99_target, max_target = TARGETS['idle' if load == 'idle' else 'loaded']
+    result['target'] = f'p99 <= {p99_target} ms' + (f', max <= {max_target} ms' if max_target else ', no tick missing')
+    result['met'] = all(result.get('recorder_missing_ticks', {}).get(a, 0) == 0 for a in ARMS) and all(
+        result[a]['lateness_p99_ms'] <= p99_target
+        and (result[a]['lateness_max_ms'] <= max_target if max_target else result[a]['missing_ticks'] == 0)
         for a in ARMS
     )
     return result
 
 
 def describe(result: dict) -> str:
-    parts = [f"{result['scenario']:<10}"]
+    parts = [f'{result["scenario"]:<10}']
     for arm in ARMS:
-        f, r = result[arm], result[arm]["received"]
-        parts.append(f"{arm}: p50 {f['lateness_p50_ms']:.2f} p99 {f['lateness_p99_ms']:.2f} max {f['lateness_max_ms']:.1f} ms "
-                     f"(received p99 {r['lateness_p99_ms']:.2f} max {r['lateness_max_ms']:.1f}), "
-                     f"{f['missing_ticks']} missing, RTF {f['real_time_factor']:.4f}")
-    if "recorder_missing_ticks" in result:
-        parts.append(f"recorder missing {result['recorder_missing_ticks']}")
-    parts.append(f"[{result['target']}: {'met' if result['met'] else 'MISSED'}]")
-    return "  ".join(parts)
+        f, r = result[arm], result[arm]['received']
+        parts.append(
+            f'{arm}: p50 {f["lateness_p50_ms"]:.2f} p99 {f["lateness_p99_ms"]:.2f} max {f["lateness_max_ms"]:.1f} ms '
+            f'(received p99 {r["lateness_p99_ms"]:.2f} max {r["lateness_max_ms"]:.1f}), '
+            f'{f["missing_ticks"]} missing, RTF {f["real_time_factor"]:.4f}'
+        )
+    if 'recorder_missing_ticks' in result:
+        parts.append(f'recorder missing {result["recorder_missing_ticks"]}')
+    parts.append(f'[{result["target"]}: {"met" if result["met"] else "MISSED"}]')
+    return '  '.join(parts)
 
 
 def rollout_load(seconds: float) -> None:
     """Send execute_rollouts batches back to back for ``seconds`` (the load of a sim-backend episode)."""
     import rclpy
+
     from wam_learning_msgs.srv import ExecuteRollouts
 
     rclpy.init()
-    node = rclpy.create_node("rollout_load")
-    client = node.create_client(ExecuteRollouts, "/sim_bridge/execute_rollouts")
+    node = rclpy.create_node('rollout_load')
+    client = node.create_client(ExecuteRollouts, '/sim_bridge/execute_rollouts')
     request = _rollout_request(ExecuteRollouts)
     end = time.monotonic() + seconds
     if client.wait_for_service(timeout_sec=30.0):
@@ -227,21 +252,21 @@ def rollout_load(seconds: float) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=30.0)
-    parser.add_argument("--scenarios", default=",".join(SCENARIOS))
-    parser.add_argument("--rollout-load", type=float, metavar="SECONDS", help=argparse.SUPPRESS)
+    parser.add_argument('--seconds', type=float, default=30.0)
+    parser.add_argument('--scenarios', default=','.join(SCENARIOS))
+    parser.add_argument('--rollout-load', type=float, metavar='SECONDS', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.rollout_load:
         rollout_load(args.rollout_load)
         return 0
     results = []
-    for scenario in args.scenarios.split(","):
+    for scenario in args.scenarios.split(','):
         results.append(run(scenario, args.seconds))
         print(describe(results[-1]), flush=True)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "joint_state_lateness.json").write_text(json.dumps(results, indent=2))
+    (RESULTS / 'joint_state_lateness.json').write_text(json.dumps(results, indent=2))
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

@@ -52,27 +52,26 @@ def publish(duration: float, rate: float, lead: float) -> None:
             late += 1
         stamp = node.get_clock().now().to_msg()
         for a, pub in enumerate(pubs):
-            msg = JointState(name=NAMES, position=[k + 0.1 * a] * 7, velocity=[0.0] * 7,
-                             effort=[0.0] * 7)
+            msg = JointState(name=NAMES, position=[k + 0.1 * a] * 7, velocity=[0.0] * 7, effort=[0.0] * 7)
             msg.header.stamp = stamp
             pub.publish(msg)
         k += 1
     elapsed = time.monotonic() - start
-    print(json.dumps({'published': {t: k for t in TOPICS}, 'elapsed': elapsed,
-                      'late_ticks': late}), flush=True)
+    print(json.dumps({'published': {t: k for t in TOPICS}, 'elapsed': elapsed, 'late_ticks': late}), flush=True)
     time.sleep(1.0)  # let the last reliable samples be acknowledged
     node.destroy_node()
     rclpy.try_shutdown()
 
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process from /proc/<pid>/stat."""
+    """Utime + stime of a process from /proc/<pid>/stat."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def call(node, srv_type, name, request, timeout=20.0):
     import rclpy
+
     client = node.create_client(srv_type, name)
     if not client.wait_for_service(timeout_sec=timeout):
         raise RuntimeError(f'{name} not available')
@@ -88,8 +87,9 @@ def replay_timing(recording: Path, work: Path, seconds: float = 10.0) -> dict:
     import rclpy
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
-    from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+
     from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
+    from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
     clip = work / 'clip.mcap'
     channel = read_info(recording).channels[TOPICS[0]]
@@ -105,13 +105,26 @@ def replay_timing(recording: Path, work: Path, seconds: float = 10.0) -> dict:
 
     node = rclpy.create_node('bench_replay_listener')
     arrivals = []
-    node.create_subscription(JointState, '/bench/joint_states',
-                             lambda msg, info: arrivals.append(info['received_timestamp']),
-                             QoSProfile(depth=1000))
-    proc = subprocess.Popen([str(INSTALL / 'replay'), '--ros-args', '-p', f'file:={clip}',
-                             '-p', 'delay:=2.0', '-p',
-                             f"remap:=['{TOPICS[0]}:=/bench/joint_states']"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    node.create_subscription(
+        JointState,
+        '/bench/joint_states',
+        lambda msg, info: arrivals.append(info['received_timestamp']),
+        QoSProfile(depth=1000),
+    )
+    proc = subprocess.Popen(
+        [
+            str(INSTALL / 'replay'),
+            '--ros-args',
+            '-p',
+            f'file:={clip}',
+            '-p',
+            'delay:=2.0',
+            '-p',
+            f"remap:=['{TOPICS[0]}:=/bench/joint_states']",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + seconds + 30.0
     while proc.poll() is None and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.01)
@@ -125,10 +138,13 @@ def replay_timing(recording: Path, work: Path, seconds: float = 10.0) -> dict:
     got = np.array(arrivals, dtype=np.int64)
     n = min(got.size, log_ns.size)
     err_ms = np.abs(np.diff(got[:n]) - np.diff(log_ns[:n])) * 1e-6
-    return {'replayed': int(log_ns.size), 'received': int(got.size),
-            'timing_error_p50_ms': float(np.percentile(err_ms, 50)),
-            'timing_error_p95_ms': float(np.percentile(err_ms, 95)),
-            'timing_error_max_ms': float(err_ms.max())}
+    return {
+        'replayed': int(log_ns.size),
+        'received': int(got.size),
+        'timing_error_p50_ms': float(np.percentile(err_ms, 50)),
+        'timing_error_p95_ms': float(np.percentile(err_ms, 95)),
+        'timing_error_max_ms': float(err_ms.max()),
+    }
 
 
 def run(duration: float = 60.0, rate: float = 500.0) -> dict:
@@ -137,24 +153,28 @@ def run(duration: float = 60.0, rate: float = 500.0) -> dict:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy
     from std_srvs.srv import Trigger
-    from wam_learning_msgs.srv import StartRecording
+
     from wam_dmp_node.core.files.mcap_reader import read_info
+    from wam_learning_msgs.srv import StartRecording
 
     work = Path(tempfile.mkdtemp(prefix='bench_recorder_'))
     path = work / 'bench.mcap'
     lead = 6.0
     publisher = subprocess.Popen(
-        [sys.executable, __file__, '--publish', '--duration', str(duration),
-         '--rate', str(rate), '--lead', str(lead)], stdout=subprocess.PIPE, text=True)
+        [sys.executable, __file__, '--publish', '--duration', str(duration), '--rate', str(rate), '--lead', str(lead)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     started = time.monotonic()
-    recorder = subprocess.Popen([str(INSTALL / 'recorder'), '--ros-args', '-p',
-                                 f'output_dir:={work}', '-p', 'report_period:=0.0'],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    recorder = subprocess.Popen(
+        [str(INSTALL / 'recorder'), '--ros-args', '-p', f'output_dir:={work}', '-p', 'report_period:=0.0'],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     rclpy.init()
     node = rclpy.create_node('bench_recorder_client')
     try:
-        response = call(node, StartRecording, '/recorder/start',
-                        StartRecording.Request(path=str(path), topics=TOPICS))
+        response = call(node, StartRecording, '/recorder/start', StartRecording.Request(path=str(path), topics=TOPICS))
         if not response.success:
             raise RuntimeError(response.message)
         if time.monotonic() - started > lead:
@@ -179,11 +199,15 @@ def run(duration: float = 60.0, rate: float = 500.0) -> dict:
         rclpy.try_shutdown()
     lost = {t: published['published'][t] - recorded[t] for t in TOPICS}
     result = {
-        'duration_s': duration, 'rate_hz': rate,
+        'duration_s': duration,
+        'rate_hz': rate,
         'publisher_elapsed_s': published['elapsed'],
         'publisher_late_ticks': published['late_ticks'],
-        'published': published['published'], 'recorded': recorded, 'lost': lost,
-        'file_complete': info.complete, 'file_bytes': path.stat().st_size,
+        'published': published['published'],
+        'recorded': recorded,
+        'lost': lost,
+        'file_complete': info.complete,
+        'file_bytes': path.stat().st_size,
         'recorder_cpu_s': cpu1 - cpu0,
         'recorder_cpu_percent_of_one_core': 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
         'stop_message': stop.message,
@@ -205,14 +229,18 @@ def main() -> int:
         publish(args.duration, args.rate, args.lead)
         return 0
     r = run(args.duration, args.rate)
-    print(f"published {r['published']}  recorded {r['recorded']}  lost {r['lost']}")
-    print(f"recorder CPU {r['recorder_cpu_percent_of_one_core']:.1f} % of one core "
-          f"({r['recorder_cpu_s']:.2f} s over {r['duration_s']:g} s), file "
-          f"{r['file_bytes'] / 1e6:.1f} MB, complete={r['file_complete']}")
+    print(f'published {r["published"]}  recorded {r["recorded"]}  lost {r["lost"]}')
+    print(
+        f'recorder CPU {r["recorder_cpu_percent_of_one_core"]:.1f} % of one core '
+        f'({r["recorder_cpu_s"]:.2f} s over {r["duration_s"]:g} s), file '
+        f'{r["file_bytes"] / 1e6:.1f} MB, complete={r["file_complete"]}'
+    )
     rp = r['replay']
-    print(f"replay rate 1.0: {rp['received']}/{rp['replayed']} received, timing error "
-          f"p50 {rp['timing_error_p50_ms']:.3f} ms, p95 {rp['timing_error_p95_ms']:.3f} ms, "
-          f"max {rp['timing_error_max_ms']:.3f} ms")
+    print(
+        f'replay rate 1.0: {rp["received"]}/{rp["replayed"]} received, timing error '
+        f'p50 {rp["timing_error_p50_ms"]:.3f} ms, p95 {rp["timing_error_p95_ms"]:.3f} ms, '
+        f'max {rp["timing_error_max_ms"]:.3f} ms'
+    )
     print(f'wrote {RESULTS}')
     return 0
 

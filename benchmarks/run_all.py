@@ -5,6 +5,7 @@ its JSON to benchmarks/results/; this script then writes benchmarks/results/summ
 and summary.md: the machine, versions, date, and one row per docs/design.md §12 target with the
 measured figure, the baseline's figure and whether the target is met.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,12 +30,26 @@ BENCHMARKS = [  # script, arguments
 
 
 def machine() -> dict:
-    cpu = next((line.split(':', 1)[1].strip() for line in Path('/proc/cpuinfo').read_text().splitlines()
-                if line.startswith('model name')), platform.processor())
-    versions = {name: metadata.version(name) for name in
-                ('numpy', 'scipy', 'pybullet', 'mcap', 'cma', 'movement_primitives', 'ros-jazzy-rclpy')}
-    return {'date': time.strftime('%Y-%m-%d %H:%M:%S %Z'), 'cpu': cpu, 'cores': os.cpu_count(),
-            'python': platform.python_version(), 'platform': platform.platform(), 'versions': versions}
+    cpu = next(
+        (
+            line.split(':', 1)[1].strip()
+            for line in Path('/proc/cpuinfo').read_text().splitlines()
+            if line.startswith('model name')
+        ),
+        platform.processor(),
+    )
+    versions = {
+        name: metadata.version(name)
+        for name in ('numpy', 'scipy', 'pybullet', 'mcap', 'cma', 'movement_primitives', 'ros-jazzy-rclpy')
+    }
+    return {
+        'date': time.strftime('%Y-%m-%d %H:%M:%S %Z'),
+        'cpu': cpu,
+        'cores': os.cpu_count(),
+        'python': platform.python_version(),
+        'platform': platform.platform(),
+        'versions': versions,
+    }
 
 
 def load(name: str) -> dict:
@@ -47,56 +62,96 @@ def rows() -> list[dict]:
     out = []
     dmp = load('dmp_rollouts.json')
     if dmp:
-        out.append(dict(what='batch DMP rollouts (K=75, d=7, Nf=10, Nt=100)', target='≥ 50× faster',
-                        measured=f'{dmp["ours_integrate_ms"]:.2f} ms',
-                        baseline=f'movement_primitives {dmp["movement_primitives_ms"]:.0f} ms',
-                        ratio=f'{dmp["speedup"]:.0f}×', met=dmp['speedup'] >= 50))
+        out.append(
+            dict(
+                what='batch DMP rollouts (K=75, d=7, Nf=10, Nt=100)',
+                target='≥ 50× faster',
+                measured=f'{dmp["ours_integrate_ms"]:.2f} ms',
+                baseline=f'movement_primitives {dmp["movement_primitives_ms"]:.0f} ms',
+                ratio=f'{dmp["speedup"]:.0f}×',
+                met=dmp['speedup'] >= 50,
+            )
+        )
     episode = load('episode.json')
     if episode:
         for setting, label in (('blas_single_thread', 'single-thread BLAS'), ('blas_default_threads', 'default BLAS')):
             methods = episode.get(setting, {}).get('methods', {})
             for method, figures in methods.items():
                 seconds = figures.get('best_s', figures.get('seconds'))
-                out.append(dict(what=f'thesis episode 100×75 via_point, {method}, {label}', target='< 1 s',
-                                measured=f'{seconds:.2f} s', baseline='1 s target', ratio=f'{seconds:.2f}',
-                                met=seconds < 1.0))
+                out.append(
+                    dict(
+                        what=f'thesis episode 100×75 via_point, {method}, {label}',
+                        target='< 1 s',
+                        measured=f'{seconds:.2f} s',
+                        baseline='1 s target',
+                        ratio=f'{seconds:.2f}',
+                        met=seconds < 1.0,
+                    )
+                )
     sim = load('sim_rollouts.json')
     if sim:
-        out.append(dict(what='sim fast rollouts, 75 × 1 s two-arm', target='≥ 0.8 of bare stepSimulation',
-                        measured=f'{sim["engine_physics_steps_per_s"]:.0f} steps/s',
-                        baseline=f'bare {sim["bare_physics_steps_per_s"]:.0f} steps/s',
-                        ratio=f'{sim["ratio"]:.2f}', met=sim['ratio'] >= 0.8))
+        out.append(
+            dict(
+                what='sim fast rollouts, 75 × 1 s two-arm',
+                target='≥ 0.8 of bare stepSimulation',
+                measured=f'{sim["engine_physics_steps_per_s"]:.0f} steps/s',
+                baseline=f'bare {sim["bare_physics_steps_per_s"]:.0f} steps/s',
+                ratio=f'{sim["ratio"]:.2f}',
+                met=sim['ratio'] >= 0.8,
+            )
+        )
     labels = {'idle': 'idle', 'profile': 'sim profile load (rollouts, recorder, teacher)', 'hogs': 'two CPU hogs'}
     for result in load('joint_state_lateness.json') or []:
         load_name = result['scenario'].removesuffix('_rt')
         figures = [result[a] for a in ('left', 'right')]
         priority = 'SCHED_FIFO' if result['realtime_priority'] else 'normal priority'
-        measured = (f"p50 {max(f['lateness_p50_ms'] for f in figures):.2f} / p99 "
-                    f"{max(f['lateness_p99_ms'] for f in figures):.2f} / max "
-                    f"{max(f['lateness_max_ms'] for f in figures):.1f} ms, "
-                    f"{sum(f['missing_ticks'] for f in figures)} ticks missing, RTF "
-                    f"{min(f['real_time_factor'] for f in figures):.3f}")
+        measured = (
+            f'p50 {max(f["lateness_p50_ms"] for f in figures):.2f} / p99 '
+            f'{max(f["lateness_p99_ms"] for f in figures):.2f} / max '
+            f'{max(f["lateness_max_ms"] for f in figures):.1f} ms, '
+            f'{sum(f["missing_ticks"] for f in figures)} ticks missing, RTF '
+            f'{min(f["real_time_factor"] for f in figures):.3f}'
+        )
         if 'recorder_missing_ticks' in result:
-            measured += f", recorder missing {sum(result['recorder_missing_ticks'].values())}"
-        out.append(dict(what=f'joint_states lateness per arm, {labels[load_name]}, {priority}',
-                        target=result['target'], measured=measured, baseline='2 ms tick grid',
-                        ratio=f"{max(f['lateness_p99_ms'] for f in figures) / 2.0:.2f}", met=bool(result['met'])))
+            measured += f', recorder missing {sum(result["recorder_missing_ticks"].values())}'
+        out.append(
+            dict(
+                what=f'joint_states lateness per arm, {labels[load_name]}, {priority}',
+                target=result['target'],
+                measured=measured,
+                baseline='2 ms tick grid',
+                ratio=f'{max(f["lateness_p99_ms"] for f in figures) / 2.0:.2f}',
+                met=bool(result['met']),
+            )
+        )
     recorder = load('recorder.json')
     if recorder:
         lost = sum(recorder['lost'].values())
-        out.append(dict(what=f'recorder, 2 × {recorder["rate_hz"]:.0f} Hz JointState for {recorder["duration_s"]:.0f} s',
-                        target='0 lost', measured=f'{lost} lost of {sum(recorder["published"].values())}',
-                        baseline=f'{recorder["recorder_cpu_percent_of_one_core"]:.0f} % of a core',
-                        ratio='-', met=lost == 0))
+        out.append(
+            dict(
+                what=f'recorder, 2 × {recorder["rate_hz"]:.0f} Hz JointState for {recorder["duration_s"]:.0f} s',
+                target='0 lost',
+                measured=f'{lost} lost of {sum(recorder["published"].values())}',
+                baseline=f'{recorder["recorder_cpu_percent_of_one_core"]:.0f} % of a core',
+                ratio='-',
+                met=lost == 0,
+            )
+        )
     efficiency = load('efficiency.json')
     for label, target in efficiency.get('targets', {}).items():
         task, _, methods = label.partition(': ')
         ours, _, peer = methods.partition(' / ')
         by_name = efficiency.get(task, {}).get('methods', {})
-        out.append(dict(what=f'rollouts to threshold, {task}: {ours} vs {peer} (median of 10 seeds)',
-                        target=str(target.get('target')), measured=_median_rollouts(by_name, ours),
-                        baseline=_median_rollouts(by_name, peer), ratio=f'{target["ratio"]:.2f}',
-                        met=bool(target['met'])))
+        out.append(
+            dict(
+                what=f'rollouts to threshold, {task}: {ours} vs {peer} (median of 10 seeds)',
+                target=str(target.get('target')),
+                measured=_median_rollouts(by_name, ours),
+                baseline=_median_rollouts(by_name, peer),
+                ratio=f'{target["ratio"]:.2f}',
+                met=bool(target['met']),
+            )
+        )
     return out
 
 
@@ -112,13 +167,21 @@ def _median_rollouts(methods: dict, short: str) -> str:
 
 
 def markdown(info: dict, table: list[dict], timings: dict) -> str:
-    lines = ['# Benchmark results', '', f'{info["date"]}, {info["cpu"]} ({info["cores"]} cores), '
-             f'Python {info["python"]}', '',
-             'Versions: ' + ', '.join(f'{k} {v}' for k, v in info['versions'].items()), '',
-             '| what | target | measured | baseline | ratio | met |', '|---|---|---|---|---|---|']
+    lines = [
+        '# Benchmark results',
+        '',
+        f'{info["date"]}, {info["cpu"]} ({info["cores"]} cores), Python {info["python"]}',
+        '',
+        'Versions: ' + ', '.join(f'{k} {v}' for k, v in info['versions'].items()),
+        '',
+        '| what | target | measured | baseline | ratio | met |',
+        '|---|---|---|---|---|---|',
+    ]
     for row in table:
-        lines.append(f'| {row["what"]} | {row["target"]} | {row["measured"]} | {row["baseline"]} | '
-                     f'{row["ratio"]} | {"yes" if row["met"] else "**missed**"} |')
+        lines.append(
+            f'| {row["what"]} | {row["target"]} | {row["measured"]} | {row["baseline"]} | '
+            f'{row["ratio"]} | {"yes" if row["met"] else "**missed**"} |'
+        )
     lines += ['', 'Wall time per benchmark: ' + ', '.join(f'{k} {v:.0f} s' for k, v in timings.items()), '']
     return '\n'.join(lines)
 
@@ -135,8 +198,9 @@ def main() -> int:
         if code != 0:
             failures.append(f'{label} (exit {code})')
     info, table = machine(), rows()
-    (RESULTS / 'summary.json').write_text(json.dumps({'machine': info, 'rows': table, 'timings_s': timings,
-                                                      'failures': failures}, indent=2))
+    (RESULTS / 'summary.json').write_text(
+        json.dumps({'machine': info, 'rows': table, 'timings_s': timings, 'failures': failures}, indent=2)
+    )
     (RESULTS / 'summary.md').write_text(markdown(info, table, timings))
     print(markdown(info, table, timings))
     if failures:

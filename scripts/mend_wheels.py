@@ -5,6 +5,7 @@ built them (/opt/python/cp311-cp311/...). rosidl_generate_interfaces then fails
 at generate time, so those paths are rewritten to this interpreter's include
 directory and numpy's. Running it again changes nothing.
 """
+
 import pathlib
 import sys
 import sysconfig

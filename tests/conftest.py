@@ -1,4 +1,5 @@
 """Suite-wide setup: DDS isolated per run, ROS-free imports from src/, shared fixtures."""
+
 import os
 import pathlib
 import random

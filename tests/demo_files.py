@@ -1,4 +1,5 @@
 """Demonstration files for tests: a task's synthetic demonstration, slowed down, as a recorder MCAP."""
+
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -8,8 +9,14 @@ from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 from wam_dmp_node.core.learning.tasks import get_task
 
 
-def write_slow_demo(path: Path, task: str, stretch: float, topics: Mapping[str, str],
-                    joint_names: Mapping[str, Sequence[str]], rate: float = 250.0) -> dict:
+def write_slow_demo(
+    path: Path,
+    task: str,
+    stretch: float,
+    topics: Mapping[str, str],
+    joint_names: Mapping[str, Sequence[str]],
+    rate: float = 250.0,
+) -> dict:
     """Write arm -> JointState samples of the task's demo played `stretch` times slower; returns the demos."""
     demos = get_task(task).demonstrations()
     with McapRecordingWriter(path) as writer:
@@ -22,8 +29,16 @@ def write_slow_demo(path: Path, task: str, stretch: float, topics: Mapping[str, 
             per_topic: dict = {}
             for arm, demo in demos.items():
                 q = np.array([np.interp(t / stretch, demo.t, demo.positions[:, j]) for j in range(7)])
-                msg = per_topic.setdefault(topics[arm], {'header': {'stamp': stamp, 'frame_id': ''}, 'name': [],
-                                                         'position': [], 'velocity': [], 'effort': []})
+                msg = per_topic.setdefault(
+                    topics[arm],
+                    {
+                        'header': {'stamp': stamp, 'frame_id': ''},
+                        'name': [],
+                        'position': [],
+                        'velocity': [],
+                        'effort': [],
+                    },
+                )
                 msg['name'] += list(joint_names[arm])
                 msg['position'] += q.tolist()
             for topic, msg in per_topic.items():

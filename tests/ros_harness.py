@@ -3,6 +3,7 @@
 Every process started through ProcessGroup is stopped by it (SIGINT, then
 SIGKILL after a bounded wait), so a failing test leaves nothing running.
 """
+
 import os
 import pathlib
 import signal
@@ -20,8 +21,9 @@ def executable(package: str, name: str) -> pathlib.Path:
     return find_executable(package, name)
 
 
-def wait_until(predicate: Callable[[], bool], timeout: float, poll: Optional[Callable[[], None]] = None,
-               period: float = 0.05) -> bool:
+def wait_until(
+    predicate: Callable[[], bool], timeout: float, poll: Optional[Callable[[], None]] = None, period: float = 0.05
+) -> bool:
     """Poll predicate until true or timeout (s); poll() runs between checks (e.g. spin_once)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -41,8 +43,9 @@ class ProcessGroup:
         self.log_dir = log_dir
         self.processes: list[tuple[subprocess.Popen, pathlib.Path]] = []
 
-    def start(self, package: str, name: str, *args: str, ros_args: tuple = (),
-              env: Optional[dict] = None) -> subprocess.Popen:
+    def start(
+        self, package: str, name: str, *args: str, ros_args: tuple = (), env: Optional[dict] = None
+    ) -> subprocess.Popen:
         cmd = [str(executable(package, name)), *args]
         if ros_args:
             cmd += ['--ros-args', *ros_args]
@@ -52,8 +55,7 @@ class ProcessGroup:
         log_path = self.log_dir / f'{label}_{len(self.processes)}.log'
         log = open(log_path, 'w')
         full_env = dict(os.environ, PYTHONUNBUFFERED='1', **(env or {}))
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=full_env,
-                                start_new_session=True)
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=full_env, start_new_session=True)
         self.processes.append((proc, log_path))
         return proc
 

@@ -15,7 +15,7 @@ setup(
     maintainer='WAM learning cell maintainers',
     maintainer_email='maintainers@wam-learning-cell.org',
     description='The two-WAM cell: kinematics, limits, geometry and mirror map, URDF, trajectory '
-                'validation, and the ROS helpers every node of the cell shares.',
+    'validation, and the ROS helpers every node of the cell shares.',
     license='Apache-2.0',
     tests_require=['pytest'],
 )

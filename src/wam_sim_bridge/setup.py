@@ -1,5 +1,5 @@
-from glob import glob
 import os
+from glob import glob
 
 from setuptools import find_packages, setup
 
@@ -19,7 +19,8 @@ setup(
     zip_safe=True,
     maintainer='WAM learning cell maintainers',
     maintainer_email='maintainers@wam-learning-cell.org',
-    description='Two Barrett WAM arms in PyBullet behind the WAM driver topics, with fast batch rollouts and a virtual teacher.',
+    description='Two Barrett WAM arms in PyBullet behind the WAM driver topics, with fast batch rollouts and a '
+    'virtual teacher.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

@@ -5,6 +5,7 @@ share it, as a ros2_control joint_state_broadcaster does) and follows every
 JointTrajectory it receives exactly, interpolating the points in time (cubic Hermite
 with the given velocities), then holds the last point.
 """
+
 import sys
 import threading
 import time
@@ -25,18 +26,27 @@ class StandInDriver(Node):
         super().__init__('standin_driver')
         p = lambda name, value: self.declare_parameter(name, value).value  # noqa: E731
         state_topics = dict(zip(ARMS, p('joint_state_topics', ['/joint_states', '/joint_states'])))
-        command_topics = dict(zip(ARMS, p('trajectory_topics', ['/left_arm_controller/joint_trajectory',
-                                                               '/right_arm_controller/joint_trajectory'])))
+        command_topics = dict(
+            zip(
+                ARMS,
+                p(
+                    'trajectory_topics',
+                    ['/left_arm_controller/joint_trajectory', '/right_arm_controller/joint_trajectory'],
+                ),
+            )
+        )
         self.names = {arm: list(p(f'joint_names_{arm}', [f'{arm}_j{i}' for i in range(1, 8)])) for arm in ARMS}
-        self.position = {arm: np.array(p(f'initial_{arm}', [0.1, -0.1, 0.1, 0.3, 0.1, 0.1, 0.1]), float)
-                         for arm in ARMS}
+        self.position = {
+            arm: np.array(p(f'initial_{arm}', [0.1, -0.1, 0.1, 0.3, 0.1, 0.1, 0.1]), float) for arm in ARMS
+        }
         self.velocity = {arm: np.zeros(7) for arm in ARMS}
         self.rate = float(p('rate', 250.0))
         self.commands = {arm: None for arm in ARMS}
         self.received = {arm: 0 for arm in ARMS}
         self._lock = threading.Lock()
-        self.publishers_by_topic = {topic: self.create_publisher(JointState, topic, 10)
-                                    for topic in set(state_topics.values())}
+        self.publishers_by_topic = {
+            topic: self.create_publisher(JointState, topic, 10) for topic in set(state_topics.values())
+        }
         self.state_topics = state_topics
         for arm, topic in command_topics.items():
             self.create_subscription(JointTrajectory, topic, lambda msg, arm=arm: self.on_command(arm, msg), 10)

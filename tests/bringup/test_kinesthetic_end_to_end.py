@@ -1,11 +1,15 @@
-"""End to end in the sim (issue: recorder and replay): free drive with the virtual teacher while the
-recorder writes MCAP, the file fitted by /dmp/fit_demonstration, then replayed onto the sim arms."""
+"""End to end in the sim: teach, record, fit, replay.
+
+Free drive with the virtual teacher while the recorder writes MCAP, the file fitted by
+/dmp/fit_demonstration, then replayed onto the sim arms.
+"""
+
 import numpy as np
 from nav_msgs.msg import Path
+from ros_harness import wait_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from ros_harness import wait_until
 from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
 from wam_dmp_node.core.files.mcap_reader import read_info
 from wam_sim_bridge.core.world import default_start
@@ -19,8 +23,9 @@ def test_teach_record_fit_replay(ros_node, cell_client, processes, tmp_path):
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
     latest = {}
     for arm in ARMS:
-        ros_node.create_subscription(JointState, f'/{arm}/wam/joint_states',
-                                     lambda m, arm=arm: latest.__setitem__(arm, np.array(m.position)), 10)
+        ros_node.create_subscription(
+            JointState, f'/{arm}/wam/joint_states', lambda m, arm=arm: latest.__setitem__(arm, np.array(m.position)), 10
+        )
     processes.start('wam_sim_bridge', 'sim_bridge')
     processes.start('wam_dmp_node', 'dmp')
     processes.start('wam_dmp_node', 'recorder', ros_args=('-p', f'output_dir:={tmp_path}', '-p', 'use_sim_time:=true'))
@@ -31,7 +36,9 @@ def test_teach_record_fit_replay(ros_node, cell_client, processes, tmp_path):
     demo = tmp_path / 'teach.mcap'
     guiding = []
     ros_node.create_subscription(Path, '/left/wam/teacher_path', guiding.append, 10)
-    teacher = processes.start('wam_sim_bridge', 'virtual_teacher', ros_args=('-p', 'duration:=4.0', '-p', 'prepare_speed_fraction:=0.6'))
+    teacher = processes.start(
+        'wam_sim_bridge', 'virtual_teacher', ros_args=('-p', 'duration:=4.0', '-p', 'prepare_speed_fraction:=0.6')
+    )
     # The demonstration is the guided motion: record from the teacher's first push on.
     assert wait_until(lambda: bool(guiding), 120.0, spin), processes.log(teacher)
     started = client.call('record', path=str(demo))
@@ -62,9 +69,11 @@ def test_teach_record_fit_replay(ros_node, cell_client, processes, tmp_path):
     home = default_start()
     assert wait_until(lambda: all(np.max(np.abs(latest[a] - home)) < 0.01 for a in ARMS), 60.0, spin)
     assert all(np.max(np.abs(latest[a] - final[a])) > 0.3 for a in ARMS)
-    replay = processes.start('wam_dmp_node', 'replay', ros_args=('-p', f'file:={demo}', '-p', 'mode:=trajectory',
-                                                                 '-p', 'use_sim_time:=true'))
+    replay = processes.start(
+        'wam_dmp_node', 'replay', ros_args=('-p', f'file:={demo}', '-p', 'mode:=trajectory', '-p', 'use_sim_time:=true')
+    )
     assert wait_until(lambda: replay.poll() is not None, 120.0, spin), processes.log(replay)
     assert replay.returncode == 0, processes.log(replay)
-    assert wait_until(lambda: all(np.max(np.abs(latest[a] - final[a])) < 0.02 for a in ARMS), 60.0, spin), \
-        {a: np.max(np.abs(latest[a] - final[a])) for a in ARMS}
+    assert wait_until(lambda: all(np.max(np.abs(latest[a] - final[a])) < 0.02 for a in ARMS), 60.0, spin), {
+        a: np.max(np.abs(latest[a] - final[a])) for a in ARMS
+    }

@@ -1,4 +1,5 @@
 """Profiles, the cell launcher and the launch files describe one and the same graph."""
+
 import importlib.util
 import sys
 import types
@@ -27,8 +28,9 @@ def test_profile_names_only_existing_executables(name):
 
 
 def test_overrides_and_bad_profiles(tmp_path):
-    profile = load_profile('sim', dict([parse_override('learner.output_dir=/tmp/x'),
-                                        parse_override('sim_bridge.publish_rate=250.0')]))
+    profile = load_profile(
+        'sim', dict([parse_override('learner.output_dir=/tmp/x'), parse_override('sim_bridge.publish_rate=250.0')])
+    )
     assert profile.node('learner').parameters['output_dir'] == '/tmp/x'
     assert profile.node('sim_bridge').parameters['publish_rate'] == 250.0
     with pytest.raises(ValueError, match='unknown profile'):
@@ -50,20 +52,24 @@ class _Recorder:
 
 def _fake_launch_modules(monkeypatch):
     """The launch and launch_ros packages are not on PyPI; record what the launch files build instead."""
-    modules = {name: types.ModuleType(name) for name in
-               ('launch', 'launch.actions', 'launch.substitutions', 'launch_ros', 'launch_ros.actions')}
+    modules = {
+        name: types.ModuleType(name)
+        for name in ('launch', 'launch.actions', 'launch.substitutions', 'launch_ros', 'launch_ros.actions')
+    }
     modules['launch'].LaunchDescription = lambda actions: list(actions)
     for name in ('DeclareLaunchArgument', 'OpaqueFunction'):
         setattr(modules['launch.actions'], name, type(name, (_Recorder,), {}))
     modules['launch.substitutions'].LaunchConfiguration = lambda name: types.SimpleNamespace(
-        perform=lambda context: context[name])
+        perform=lambda context: context[name]
+    )
     modules['launch_ros.actions'].Node = type('Node', (_Recorder,), {})
     for name, module in modules.items():
         monkeypatch.setitem(sys.modules, name, module)
 
 
-@pytest.mark.parametrize('launch_file,default', [('sim_cell.launch.py', 'sim'),
-                                                  ('real_cell.launch.py', 'real_wam_node')])
+@pytest.mark.parametrize(
+    'launch_file,default', [('sim_cell.launch.py', 'sim'), ('real_cell.launch.py', 'real_wam_node')]
+)
 def test_launch_files_describe_the_cell_graph(monkeypatch, tmp_path, launch_file, default):
     _fake_launch_modules(monkeypatch)
     path = share_dir() / 'launch' / launch_file

@@ -3,15 +3,15 @@
 Direct, unoptimized transcriptions of the thesis's `policyREPS` script, against which the
 production code in wam_dmp_node.core.learning.coordination is checked.
 """
+
 from __future__ import annotations
 
 import numpy as np
+
 from wam_dmp_node.core.learning.coordination import _check_omega
 
 
-def latent_forcing(
-    H: np.ndarray, omega: np.ndarray, theta: np.ndarray, xi: np.ndarray | None = None
-) -> np.ndarray:
+def latent_forcing(H: np.ndarray, omega: np.ndarray, theta: np.ndarray, xi: np.ndarray | None = None) -> np.ndarray:
     """f_i = Ω (I_r ⊗ h(x_i)ᵀ) θ + (I_d ⊗ h(x_i)ᵀ) ξ, shape (K, Nt, d) (42, docs/design.md §6).
 
     theta (K, r·Nf) or (r·Nf,); xi (K, d·Nf) joint-space exploration or None.
@@ -24,7 +24,7 @@ def latent_forcing(
     if theta.ndim == 1:
         theta = theta[None, :]
     if theta.ndim != 2 or theta.shape[1] != r * nf:
-        raise ValueError(f"theta must have shape (K, {r * nf}), got {theta.shape}")
+        raise ValueError(f'theta must have shape (K, {r * nf}), got {theta.shape}')
     k = theta.shape[0]
     # (K, r, Nf) -> (Nf, K·r): one GEMM with H, then Ω per time step.
     z = H @ theta.reshape(k, r, nf).transpose(2, 0, 1).reshape(nf, k * r)  # (Nt, K·r)
@@ -34,7 +34,7 @@ def latent_forcing(
         if xi.ndim == 1:
             xi = xi[None, :]
         if xi.shape != (k, d * nf):
-            raise ValueError(f"xi must have shape ({k}, {d * nf}), got {xi.shape}")
+            raise ValueError(f'xi must have shape ({k}, {d * nf}), got {xi.shape}')
         f = f + (H @ xi.reshape(k, d, nf).transpose(2, 0, 1).reshape(nf, k * d)).reshape(nt, k, d)
     return f.transpose(1, 0, 2)
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from coordination_reference import latent_forcing, projection_matrix_pinv_form
 from scipy.optimize import minimize
 
 from wam_dmp_node.core.learning.coordination import (
@@ -15,8 +16,6 @@ from wam_dmp_node.core.learning.coordination import (
 from wam_dmp_node.core.learning.demonstration import Demonstration, min_jerk_demonstration
 from wam_dmp_node.core.learning.dmp import DmpConfig, fit_dmp
 from wam_dmp_node.core.learning.policy import reps_weights
-
-from coordination_reference import latent_forcing, projection_matrix_pinv_form
 
 
 def orthonormal(rng, d, r):
@@ -33,13 +32,15 @@ def mixed_demo(mixing):
     t = 0.01 * np.arange(100)
     s = t / 0.99
     shapes = [
-        (10 * s**3 - 15 * s**4 + 6 * s**5, (30 * s**2 - 60 * s**3 + 30 * s**4) / 0.99,
-         (60 * s - 180 * s**2 + 120 * s**3) / 0.99**2),
-        (np.sin(np.pi * s) ** 2, np.pi * np.sin(2 * np.pi * s) / 0.99,
-         2 * np.pi**2 * np.cos(2 * np.pi * s) / 0.99**2),
+        (
+            10 * s**3 - 15 * s**4 + 6 * s**5,
+            (30 * s**2 - 60 * s**3 + 30 * s**4) / 0.99,
+            (60 * s - 180 * s**2 + 120 * s**3) / 0.99**2,
+        ),
+        (np.sin(np.pi * s) ** 2, np.pi * np.sin(2 * np.pi * s) / 0.99, 2 * np.pi**2 * np.cos(2 * np.pi * s) / 0.99**2),
     ]
     y, yd, ydd = (np.column_stack([sh[k] for sh in shapes]) @ mixing.T for k in range(3))
-    return Demonstration(t, y, yd, ydd, tuple(f"wam_j{j + 1}" for j in range(mixing.shape[0])))
+    return Demonstration(t, y, yd, ydd, tuple(f'wam_j{j + 1}' for j in range(mixing.shape[0])))
 
 
 def gaussian_kl(m0, s0, m1, s1):
@@ -47,16 +48,17 @@ def gaussian_kl(m0, s0, m1, s1):
     n = m0.size
     s1_inv = np.linalg.inv(s1)
     diff = m1 - m0
-    return 0.5 * (np.trace(s1_inv @ s0) + diff @ s1_inv @ diff - n
-                  + np.linalg.slogdet(s1)[1] - np.linalg.slogdet(s0)[1])
+    return 0.5 * (
+        np.trace(s1_inv @ s0) + diff @ s1_inv @ diff - n + np.linalg.slogdet(s1)[1] - np.linalg.slogdet(s0)[1]
+    )
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def model():
     return fit_dmp(min_jerk_demonstration(np.zeros(7), np.ones(7)), DmpConfig())
 
 
-@pytest.mark.parametrize("r", [1, 3, 7])
+@pytest.mark.parametrize('r', [1, 3, 7])
 def test_cheap_projection_matrix_equals_pinv_form(model, r):
     rng = np.random.default_rng(r)
     old, new = orthonormal(rng, 7, r), orthonormal(rng, 7, r)
@@ -90,7 +92,9 @@ def test_unchanged_omega_leaves_policy_and_mean_forcing_unchanged(model):
     new_mean, new_cov = project(mean, cov, M)
     np.testing.assert_allclose(new_mean, mean, atol=1e-10)
     np.testing.assert_allclose(new_cov, cov, atol=1e-9)
-    np.testing.assert_allclose(latent_forcing(model.H, omega, new_mean), latent_forcing(model.H, omega, mean), atol=1e-9)
+    np.testing.assert_allclose(
+        latent_forcing(model.H, omega, new_mean), latent_forcing(model.H, omega, mean), atol=1e-9
+    )
 
 
 def test_projection_is_kl_optimal_when_omega_changes():
@@ -120,7 +124,7 @@ def test_projection_is_kl_optimal_when_omega_changes():
         return gaussian_kl(mu_hat, cov_hat, M @ m, M @ s @ M.T)
 
     start = np.concatenate([np.zeros(n), np.eye(n)[tril]])
-    best = minimize(kl_of, start, method="BFGS", options={"gtol": 1e-10, "maxiter": 5000})
+    best = minimize(kl_of, start, method='BFGS', options={'gtol': 1e-10, 'maxiter': 5000})
     low = np.zeros((n, n))
     low[tril] = best.x[n:]
     assert best.fun == pytest.approx(0.0, abs=1e-6)
@@ -184,7 +188,7 @@ def test_latent_forcing_formula(model):
     np.testing.assert_allclose(f - latent_forcing(model.H, omega, theta), model.forcing(xi), atol=1e-12)
 
 
-@pytest.mark.parametrize("center", [False, True])
+@pytest.mark.parametrize('center', [False, True])
 def test_centering_option(center):
     """(44) centred vs the code's uncentred SVD: an offset dominates only when not centred."""
     t = np.linspace(0.0, 1.0, 100)
@@ -209,7 +213,7 @@ def test_reestimate_is_weighted_average_svd():
     forcings[2] = np.nan  # a rejected rollout must not poison F_w
     omega = reestimate(forcings, weights, 2)
     keep = weights > 0
-    fw = np.einsum("k,ktd->td", weights[keep], forcings[keep]) / weights[keep].sum()
+    fw = np.einsum('k,ktd->td', weights[keep], forcings[keep]) / weights[keep].sum()
     u = np.linalg.svd(fw.T)[0][:, :2]
     assert span_distance(omega, u) < 1e-10
     flipped = reestimate(forcings, weights, 2, reference=-omega)

@@ -29,9 +29,11 @@ def thesis_min_jerk_step(x, xd, xdd, goal, tau, dt):
     c3 = (10.0 * dist + (a1 - 3.0 * a0) / 2.0 - 6.0 * v0 - 4.0 * v1) / tau**3
     c4, c5, c6 = xdd / 2.0, xd, x
     t1, t2, t3, t4, t5 = dt, dt**2, dt**3, dt**4, dt**5
-    return (c1 * t5 + c2 * t4 + c3 * t3 + c4 * t2 + c5 * t1 + c6,
-            5 * c1 * t4 + 4 * c2 * t3 + 3 * c3 * t2 + 2 * c4 * t1 + c5,
-            20 * c1 * t3 + 12 * c2 * t2 + 6 * c3 * t1 + 2 * c4)
+    return (
+        c1 * t5 + c2 * t4 + c3 * t3 + c4 * t2 + c5 * t1 + c6,
+        5 * c1 * t4 + 4 * c2 * t3 + 3 * c3 * t2 + 2 * c4 * t1 + c5,
+        20 * c1 * t3 + 12 * c2 * t2 + 6 * c3 * t1 + 2 * c4,
+    )
 
 
 def test_min_jerk_demo_matches_thesis_script():
@@ -40,20 +42,22 @@ def test_min_jerk_demo_matches_thesis_script():
     assert demo.num_steps == 100
     np.testing.assert_allclose(demo.t, 0.01 * np.arange(100), atol=1e-15)
     assert demo.dt == pytest.approx(0.01) and demo.duration == pytest.approx(1.0)
-    y = np.zeros((100, 7)); yd = np.zeros((100, 7)); ydd = np.zeros((100, 7))
+    y = np.zeros((100, 7))
+    yd = np.zeros((100, 7))
+    ydd = np.zeros((100, 7))
     for i in range(1, 100):  # MATLAB i = 1..tau/dt-1
         y[i], yd[i], ydd[i] = thesis_min_jerk_step(y[i - 1], yd[i - 1], ydd[i - 1], 1.0, 1.0 - i * 0.01, 0.01)
     np.testing.assert_allclose(demo.positions, y, atol=1e-9)
     np.testing.assert_allclose(demo.velocities, yd, atol=1e-7)
     np.testing.assert_allclose(demo.accelerations, ydd, atol=1e-5)
-    assert demo.joint_names == tuple(f"wam_j{j}" for j in range(1, 8))
+    assert demo.joint_names == tuple(f'wam_j{j}' for j in range(1, 8))
 
 
-@pytest.mark.parametrize("method, tol_v, tol_a", [("spline", 1e-9, 1e-7), ("central", 2e-4, 1e-3)])
+@pytest.mark.parametrize('method, tol_v, tol_a', [('spline', 1e-9, 1e-7), ('central', 2e-4, 1e-3)])
 def test_derivatives_of_analytic_signal(method, tol_v, tol_a):
     t = np.linspace(0.0, 2.0, 401)
     y, yd, ydd = sine_signal(t)
-    demo = from_positions(t, y, ("a", "b"), method=method)
+    demo = from_positions(t, y, ('a', 'b'), method=method)
     inner = slice(5, -5)  # spline end conditions and one-sided differences
     np.testing.assert_allclose(demo.velocities[inner], yd[inner], atol=tol_v)
     np.testing.assert_allclose(demo.accelerations[inner], ydd[inner], atol=tol_a)
@@ -65,8 +69,8 @@ def test_smoothing_spline_rejects_noise():
     t = np.linspace(0.0, 2.0, 401)
     y, yd, _ = sine_signal(t)
     noisy = y + 1e-3 * rng.normal(size=y.shape)
-    smooth = from_positions(t, noisy, method="spline", smoothing=t.size * 1e-6)
-    raw = from_positions(t, noisy, method="central")
+    smooth = from_positions(t, noisy, method='spline', smoothing=t.size * 1e-6)
+    raw = from_positions(t, noisy, method='central')
     inner = slice(20, -20)
     err_smooth = np.abs(smooth.velocities[inner] - yd[inner]).max()
     err_raw = np.abs(raw.velocities[inner] - yd[inner]).max()
@@ -76,7 +80,7 @@ def test_smoothing_spline_rejects_noise():
 def test_resample_to_fixed_dt():
     t = np.sort(np.concatenate([[0.0, 1.0], np.random.default_rng(1).uniform(0.0, 1.0, 300)]))
     y, yd, ydd = sine_signal(t)
-    demo = Demonstration(t, y, yd, ydd, ("a", "b"))
+    demo = Demonstration(t, y, yd, ydd, ('a', 'b'))
     out = resample(demo, 0.01)
     assert out.is_uniform and out.num_steps == 101
     np.testing.assert_allclose(out.t, 0.01 * np.arange(101), atol=1e-12)
@@ -88,20 +92,20 @@ def test_resample_to_fixed_dt():
         resample(demo, 0.0)
 
 
-@pytest.mark.parametrize("bad", ["non_monotonic", "nan", "shape", "names"])
+@pytest.mark.parametrize('bad', ['non_monotonic', 'nan', 'shape', 'names'])
 def test_validation(bad):
     t = 0.01 * np.arange(10)
     y = np.zeros((10, 2))
-    kwargs = dict(t=t, positions=y, velocities=y, accelerations=y, joint_names=("a", "b"))
-    if bad == "non_monotonic":
-        kwargs["t"] = t[::-1]
-    elif bad == "nan":
-        kwargs["velocities"] = np.full((10, 2), np.nan)
-    elif bad == "shape":
-        kwargs["accelerations"] = np.zeros((9, 2))
+    kwargs = dict(t=t, positions=y, velocities=y, accelerations=y, joint_names=('a', 'b'))
+    if bad == 'non_monotonic':
+        kwargs['t'] = t[::-1]
+    elif bad == 'nan':
+        kwargs['velocities'] = np.full((10, 2), np.nan)
+    elif bad == 'shape':
+        kwargs['accelerations'] = np.zeros((9, 2))
     else:
-        kwargs["joint_names"] = ("a",)
+        kwargs['joint_names'] = ('a',)
     with pytest.raises(ValueError):
         Demonstration(**kwargs)
     with pytest.raises(ValueError):
-        from_positions(t, y, ("a", "b"), method="magic")
+        from_positions(t, y, ('a', 'b'), method='magic')

@@ -69,7 +69,7 @@ def test_fit_reproduces_thesis_min_jerk_demo(capsys):
         rms[lam] = float(np.sqrt(np.mean((refit - demo.positions) ** 2)))
         assert model.fit_rms == pytest.approx(rms[lam], rel=1e-12)
     with capsys.disabled():
-        print("\nmin-jerk refit position RMS (rad): " + ", ".join(f"lambda={k}: {v:.4f}" for k, v in rms.items()))
+        print('\nmin-jerk refit position RMS (rad): ' + ', '.join(f'lambda={k}: {v:.4f}' for k, v in rms.items()))
     assert rms[0.1] < 1e-2
     # Regularization trades fit for smaller weights (docs/design.md §4.3).
     assert rms[0.0] < rms[0.1] < rms[1.0]
@@ -102,7 +102,7 @@ def test_target_forcing_reproduces_transformation_system():
     np.testing.assert_allclose(ydd, demo.accelerations, atol=1e-10)
 
 
-@pytest.mark.parametrize("amplitude_scaling", [False, True])
+@pytest.mark.parametrize('amplitude_scaling', [False, True])
 def test_batch_integration_equals_step_loop(amplitude_scaling):
     rng = np.random.default_rng(3)
     demo = min_jerk_demonstration(rng.normal(size=4), rng.normal(size=4) + 2.0, duration=0.8, dt=0.01)
@@ -110,14 +110,15 @@ def test_batch_integration_equals_step_loop(amplitude_scaling):
     model = fit_dmp(demo, cfg)
     theta = model.theta0 + 50.0 * rng.normal(size=(9, model.num_params))
     forcing = model.forcing(theta)
-    ref = loop_reference(model.y0, model.start_velocity, model.start_acceleration, model.goal,
-                         forcing, model.tau, model.dt, cfg)
+    ref = loop_reference(
+        model.y0, model.start_velocity, model.start_acceleration, model.goal, forcing, model.tau, model.dt, cfg
+    )
     for got in (model.integrate(theta), model.integrate_forcing(forcing)):
-        for idx, name in enumerate(("positions", "velocities", "accelerations")):
+        for idx, name in enumerate(('positions', 'velocities', 'accelerations')):
             arr = getattr(got, name)
             assert arr.shape == (9, model.num_steps, 4)
             # Absolute 1e-12 (rad, rad/s); accelerations reach ~10² so 1e-12 relative to their peak.
-            scale = np.abs(ref[idx]).max() if name == "accelerations" else 1.0
+            scale = np.abs(ref[idx]).max() if name == 'accelerations' else 1.0
             np.testing.assert_allclose(arr, ref[idx], rtol=0, atol=1e-12 * scale)
 
 
@@ -129,7 +130,7 @@ def test_amplitude_scaling_multiplies_forcing_by_g_minus_y0():
     np.testing.assert_allclose(scaled.forcing(theta), plain.forcing(theta) * np.array([1.0, -2.0]), atol=1e-12)
     # Same target, same regularized fit up to the per-joint factor: the refits agree closely.
     assert scaled.fit_rms < 1e-2
-    with pytest.raises(ValueError, match="g != y0"):
+    with pytest.raises(ValueError, match='g != y0'):
         fit_dmp(min_jerk_demonstration([0.0, 0.5], [1.0, 0.5]), DmpConfig(amplitude_scaling=True))
 
 
@@ -152,5 +153,5 @@ def test_non_uniform_demo_rejected():
     t = demo.t.copy()
     t[10] += 0.003
     bent = Demonstration(t, demo.positions, demo.velocities, demo.accelerations, demo.joint_names)
-    with pytest.raises(ValueError, match="resample"):
+    with pytest.raises(ValueError, match='resample'):
         fit_dmp(bent)

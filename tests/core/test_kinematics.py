@@ -42,8 +42,8 @@ def test_mirror_joint_map_identity_on_random_configurations():
     cell = kin.Cell()
     q_left = _random_q(rng, 1000)
     q_right = kin.mirror_joint_map(q_left)
-    T_left = kin.forward_kinematics(q_left, cell.base("left"))
-    T_right = kin.forward_kinematics(q_right, cell.base("right"))
+    T_left = kin.forward_kinematics(q_left, cell.base('left'))
+    T_right = kin.forward_kinematics(q_right, cell.base('right'))
     n, offset = cell.symmetry_plane
     np.testing.assert_allclose(n, [1.0, 0.0, 0.0])
     assert offset == pytest.approx(0.985 / 2)
@@ -183,20 +183,20 @@ def test_within_limits_and_bad_input():
     with pytest.raises(ValueError):
         kin.inverse_kinematics(np.array([np.nan, 0, 0]), kin.HOME)
     with pytest.raises(ValueError):
-        kin.Cell().base("middle")
+        kin.Cell().base('middle')
 
 
 def test_constants_shapes_and_cell_bases():
-    assert kin.JOINT_NAMES == tuple(f"wam_j{i}" for i in range(1, 8))
+    assert kin.JOINT_NAMES == tuple(f'wam_j{i}' for i in range(1, 8))
     for arr in (kin.DH_ALPHA, kin.DH_A, kin.DH_D, kin.JOINT_LOWER, kin.JOINT_UPPER, kin.VELOCITY_LIMITS, kin.HOME):
         assert arr.shape == (7,)
     assert kin.LINK_COMS.shape == (7, 3) and kin.LINK_INERTIAS.shape == (7, 6)
     assert np.all(kin.JOINT_LOWER < kin.JOINT_UPPER)
     cell = kin.Cell(l1=1.0, l2=0.2, l3=0.1, theta=np.pi / 2)
-    T = cell.base("right")
+    T = cell.base('right')
     np.testing.assert_allclose(T[:3, 3], [1.0, 0.2, 0.1])
     np.testing.assert_allclose(T[:3, :3] @ [1.0, 0, 0], [0, 1.0, 0], atol=1e-15)
-    np.testing.assert_allclose(cell.base("left"), np.eye(4))
+    np.testing.assert_allclose(cell.base('left'), np.eye(4))
     # The symmetry plane bisects the two base origins.
     n, offset = cell.symmetry_plane
     assert n @ T[:3, 3] - offset == pytest.approx(offset)

@@ -19,7 +19,7 @@ def discrete_kl(weights):
     return float(np.sum(p * np.log(weights.size * p)))
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize('seed', range(6))
 def test_reps_kl_equals_epsilon_when_eta_interior(seed):
     rng = np.random.default_rng(seed)
     rewards = -np.abs(rng.normal(size=75)) * rng.uniform(0.01, 10.0)
@@ -45,7 +45,7 @@ def test_reps_eta_minimizes_dual_6():
     def g_direct(eta):
         return 0.3 * eta + eta * np.log(np.mean(np.exp((rn - rn.max()) / eta))) + rn.max()
 
-    best = minimize_scalar(g_direct, bounds=(5e-4, 100.0), method="bounded", options={"xatol": 1e-10})
+    best = minimize_scalar(g_direct, bounds=(5e-4, 100.0), method='bounded', options={'xatol': 1e-10})
     assert info.eta == pytest.approx(best.x, rel=1e-4)
     g, slope = reps_dual(info.eta, rn, 0.3)
     assert g == pytest.approx(g_direct(info.eta), rel=1e-12)
@@ -77,7 +77,7 @@ def test_nan_and_inf_rewards_rejected_with_reason():
     rewards[11] = -np.inf
     for w, info in (reps_weights(rewards), wmlps_weights(rewards)):
         assert [k for k, _ in info.rejected] == [3, 7, 11]
-        assert all("nan" in why or "inf" in why for _, why in info.rejected)
+        assert all('nan' in why or 'inf' in why for _, why in info.rejected)
         assert np.all(w[[3, 7, 11]] == 0.0) and np.all(np.isfinite(w))
         assert info.num_valid == 17
     # The valid rollouts get exactly the weights they would get on their own.

@@ -24,16 +24,16 @@ def _random_path(rng, Nt=100):
 
 
 def _random_variety(rng, kind):
-    if kind == "plane":
+    if kind == 'plane':
         n = _unit(rng.normal(size=3))
-        return sym.Variety("plane", n[None], [rng.uniform(-0.5, 0.5)])
-    if kind == "line":
+        return sym.Variety('plane', n[None], [rng.uniform(-0.5, 0.5)])
+    if kind == 'line':
         u = _unit(rng.normal(size=3))
         A = np.linalg.svd(u[None])[2][1:]  # two unit rows orthogonal to u
-        return sym.Variety("line", A, A @ rng.uniform(-0.5, 0.5, 3))
-    if kind == "point":
-        return sym.Variety("point", np.eye(3), rng.uniform(-0.5, 0.5, 3))
-    return sym.Variety("translation", offset=rng.uniform(-0.6, 0.6, 3))
+        return sym.Variety('line', A, A @ rng.uniform(-0.5, 0.5, 3))
+    if kind == 'point':
+        return sym.Variety('point', np.eye(3), rng.uniform(-0.5, 0.5, 3))
+    return sym.Variety('translation', offset=rng.uniform(-0.6, 0.6, 3))
 
 
 def _smooth_leader_path(Nt=100):
@@ -45,7 +45,7 @@ def _smooth_leader_path(Nt=100):
 def test_mirror_is_the_orthogonal_reflection():
     rng = np.random.default_rng(0)
     p = rng.normal(size=(50, 3))
-    for kind in ("plane", "line", "point"):
+    for kind in ('plane', 'line', 'point'):
         V = _random_variety(rng, kind)
         q = V.mirror(p)
         np.testing.assert_allclose(V.mirror(q), p, atol=1e-12)  # involution
@@ -54,14 +54,14 @@ def test_mirror_is_the_orthogonal_reflection():
         # The displacement is orthogonal to V (lies in the row space of A).
         d = q - p
         np.testing.assert_allclose(d - (d @ V.A.T) @ V.A, 0.0, atol=1e-12)
-    T = _random_variety(rng, "translation")
+    T = _random_variety(rng, 'translation')
     np.testing.assert_allclose(T.mirror(p) - p, np.broadcast_to(T.offset, p.shape))
     assert V.mirror(p.reshape(5, 10, 3)).shape == (5, 10, 3)
 
 
-@pytest.mark.parametrize("kind", ["plane", "line", "point", "translation"])
+@pytest.mark.parametrize('kind', ['plane', 'line', 'point', 'translation'])
 def test_fit_recovers_the_symmetry_type_from_noisy_paths(kind):
-    rng = np.random.default_rng({"plane": 1, "line": 2, "point": 3, "translation": 4}[kind])
+    rng = np.random.default_rng({'plane': 1, 'line': 2, 'point': 3, 'translation': 4}[kind])
     for _ in range(4):
         V = _random_variety(rng, kind)
         p1 = _random_path(rng)
@@ -76,17 +76,17 @@ def test_fit_recovers_the_symmetry_type_from_noisy_paths(kind):
         assert chosen.rms <= V.residual_rms(p1, p2) + 1e-12
         assert all(f.rms > chosen.rms + 1e-3 for k, f in fits.items() if k != kind)
         assert chosen.rms == pytest.approx(chosen.residual_rms(p1, p2), rel=1e-9)
-        if kind == "plane":
+        if kind == 'plane':
             n, d = chosen.A[0], chosen.b[0]
             n_true, d_true = V.A[0], V.b[0]
             if n @ n_true < 0:
                 n, d = -n, -d
             assert np.degrees(np.arccos(min(1.0, n @ n_true))) < 1.0
             assert abs(d - d_true) < 2e-3
-        elif kind == "line":
+        elif kind == 'line':
             u, u_true = np.cross(*chosen.A), np.cross(*V.A)
             assert np.degrees(np.arccos(min(1.0, abs(u @ u_true)))) < 1.0
-        elif kind == "point":
+        elif kind == 'point':
             np.testing.assert_allclose(chosen.b, V.b, atol=2e-3)
         else:
             np.testing.assert_allclose(chosen.offset, V.offset, atol=2e-3)
@@ -94,16 +94,16 @@ def test_fit_recovers_the_symmetry_type_from_noisy_paths(kind):
 
 def test_fit_plane_is_a_local_minimum_of_squared_objective():
     rng = np.random.default_rng(5)
-    V = _random_variety(rng, "plane")
+    V = _random_variety(rng, 'plane')
     p1 = _random_path(rng)
     p2 = V.mirror(p1) + rng.normal(0, NOISE, p1.shape)
-    fit = sym.fit_variety(p1, p2, "plane")
+    fit = sym.fit_variety(p1, p2, 'plane')
     best = fit.residual_rms(p1, p2)
     n, d = fit.A[0], fit.b[0]
     for _ in range(20):
         n_p = _unit(n + rng.normal(0, 1e-3, 3))
         d_p = d + rng.normal(0, 1e-4)
-        assert sym.Variety("plane", n_p[None], [d_p]).residual_rms(p1, p2) >= best - 1e-12
+        assert sym.Variety('plane', n_p[None], [d_p]).residual_rms(p1, p2) >= best - 1e-12
 
 
 def test_no_symmetry_gives_large_residuals_and_none():
@@ -111,7 +111,7 @@ def test_no_symmetry_gives_large_residuals_and_none():
     for _ in range(5):
         p1, p2 = _random_path(rng), _random_path(rng)
         fits = sym.fit_all(p1, p2)
-        assert set(fits) == {"plane", "line", "point", "translation"}
+        assert set(fits) == {'plane', 'line', 'point', 'translation'}
         assert all(f.rms > 0.02 for f in fits.values())
         assert sym.choose_variety(fits) is None
 
@@ -124,22 +124,22 @@ def test_choice_prefers_plane_when_a_translation_fits_equally():
     p1[:, 0] = 0.2
     p2 = p1 + [0.585, 0.0, 0.0]
     fits = sym.fit_all(p1, p2)
-    assert fits["translation"].rms < 1e-9 and fits["plane"].rms < 1e-9
+    assert fits['translation'].rms < 1e-9 and fits['plane'].rms < 1e-9
     chosen = sym.choose_variety(fits)
-    assert chosen.kind == "plane"
+    assert chosen.kind == 'plane'
     assert chosen.b[0] * np.sign(chosen.A[0, 0]) == pytest.approx(0.4925, abs=1e-9)
-    only_translation = {k: fits[k] for k in ("translation", "point")}
-    assert sym.choose_variety(only_translation).kind == "translation"
+    only_translation = {k: fits[k] for k in ('translation', 'point')}
+    assert sym.choose_variety(only_translation).kind == 'translation'
 
 
 def test_joint_mirror_path_gives_the_cell_plane_and_uses_the_joint_map():
     cell = kin.Cell()
     q_left = _smooth_leader_path()
     q_right = kin.mirror_joint_map(q_left)
-    p_left = kin.flange_positions(q_left, cell.base("left"))
-    p_right = kin.flange_positions(q_right, cell.base("right"))
+    p_left = kin.flange_positions(q_left, cell.base('left'))
+    p_right = kin.flange_positions(q_right, cell.base('right'))
     chosen = sym.choose_variety(sym.fit_all(p_left, p_right))
-    assert chosen.kind == "plane"
+    assert chosen.kind == 'plane'
     n, d = chosen.A[0], chosen.b[0]
     assert np.degrees(np.arccos(abs(n[0]))) < 0.01
     assert abs(d * np.sign(n[0]) - 0.4925) < 1e-3
@@ -162,9 +162,9 @@ def test_plane_off_the_cell_plane_does_not_use_the_joint_map():
     rest = kin.mirror_joint_map(_smooth_leader_path())
     tilted = _unit([np.cos(np.radians(2.0)), np.sin(np.radians(2.0)), 0.0])
     for n, d in (([1.0, 0.0, 0.0], 0.4925 + 2e-3), (tilted, 0.4925 * tilted[0])):
-        V = sym.Variety("plane", np.array(n)[None], [d])
+        V = sym.Variety('plane', np.array(n)[None], [d])
         assert not sym.FollowerMap(V, cell, rest).uses_joint_map
-    near = sym.Variety("plane", np.array([[-1.0, 0.0, 0.0]]), [-0.4925 - 5e-4])
+    near = sym.Variety('plane', np.array([[-1.0, 0.0, 0.0]]), [-0.4925 - 5e-4])
     assert sym.FollowerMap(near, cell, rest).uses_joint_map
 
 
@@ -172,7 +172,7 @@ def test_tilted_plane_follower_by_ik_reproduces_the_mirrored_path():
     cell = kin.Cell()
     q_left = _smooth_leader_path()
     n = _unit([1.0, 0.15, -0.2])
-    V = sym.Variety("plane", n[None], [n @ [0.4925, 0.5, 0.3]])
+    V = sym.Variety('plane', n[None], [n @ [0.4925, 0.5, 0.3]])
     p_left = kin.flange_positions(q_left)
     # The follower's demonstration: IK of the mirrored demo path.
     q_demo, ok, _ = kin.ik_path(V.mirror(p_left), kin.mirror_joint_map(q_left[0]), base=cell.right_base)
@@ -183,9 +183,7 @@ def test_tilted_plane_follower_by_ik_reproduces_the_mirrored_path():
     rollouts = q_left + 0.05 * rng.normal(size=(5, 1, 7)) * np.sin(np.linspace(0, np.pi, 100))[:, None]
     q_f, valid = follower.derive(rollouts)
     assert q_f.shape == rollouts.shape and np.all(valid)
-    err = np.linalg.norm(
-        kin.flange_positions(q_f, cell.right_base) - V.mirror(kin.flange_positions(rollouts)), axis=-1
-    )
+    err = np.linalg.norm(kin.flange_positions(q_f, cell.right_base) - V.mirror(kin.flange_positions(rollouts)), axis=-1)
     assert err.max() < 1e-3
     assert np.all(kin.within_limits(q_f))
     single_q, single_valid = follower.derive(rollouts[2])
@@ -196,7 +194,7 @@ def test_tilted_plane_follower_by_ik_reproduces_the_mirrored_path():
 def test_follower_by_ik_is_invalid_when_the_image_is_unreachable():
     cell = kin.Cell()
     q_left = _smooth_leader_path()
-    far = sym.Variety("translation", offset=[3.0, 0.0, 0.0])
+    far = sym.Variety('translation', offset=[3.0, 0.0, 0.0])
     follower = sym.FollowerMap(far, cell, kin.mirror_joint_map(q_left))
     _, valid = follower.derive(q_left[None])
     assert not valid[0]
@@ -206,8 +204,8 @@ def test_right_leader_maps_onto_the_left_arm():
     cell = kin.Cell()
     q_left = _smooth_leader_path()
     q_right = kin.mirror_joint_map(q_left)
-    V = sym.Variety("plane", np.array([[1.0, 0.0, 0.0]]), [0.4925])
-    follower = sym.FollowerMap(V, cell, q_left, leader="right")
+    V = sym.Variety('plane', np.array([[1.0, 0.0, 0.0]]), [0.4925])
+    follower = sym.FollowerMap(V, cell, q_left, leader='right')
     assert follower.uses_joint_map
     np.testing.assert_allclose(follower.derive(q_right[None])[0][0], q_left, atol=1e-12)
 
@@ -215,32 +213,32 @@ def test_right_leader_maps_onto_the_left_arm():
 def test_plot_symmetry_writes_png(tmp_path):
     rng = np.random.default_rng(10)
     p1 = _random_path(rng, 60)
-    for kind in ("plane", "line", "point", "translation"):
+    for kind in ('plane', 'line', 'point', 'translation'):
         V = _random_variety(rng, kind)
         fit = sym.fit_variety(p1, V.mirror(p1), kind)
-        out = tmp_path / f"{kind}.png"
+        out = tmp_path / f'{kind}.png'
         plot_symmetry(p1, V.mirror(p1), fit, str(out))
-        assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    out = tmp_path / "none.png"
-    plot_symmetry(p1, _random_path(rng, 60), None, str(out), title="No symmetry")
+        assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    out = tmp_path / 'none.png'
+    plot_symmetry(p1, _random_path(rng, 60), None, str(out), title='No symmetry')
     assert out.stat().st_size > 1000
 
 
 def test_bad_input_raises():
     p = np.zeros((10, 3))
     with pytest.raises(ValueError):
-        sym.fit_variety(p, np.zeros((9, 3)), "plane")
+        sym.fit_variety(p, np.zeros((9, 3)), 'plane')
     with pytest.raises(ValueError):
-        sym.fit_variety(p, p, "circle")
+        sym.fit_variety(p, p, 'circle')
     with pytest.raises(ValueError):
-        sym.Variety("plane", np.array([[2.0, 0.0, 0.0]]), [0.0])
+        sym.Variety('plane', np.array([[2.0, 0.0, 0.0]]), [0.0])
     with pytest.raises(ValueError):
-        sym.FollowerMap(sym.Variety("point", np.eye(3), np.zeros(3)), kin.Cell(), np.zeros((10, 6)))
+        sym.FollowerMap(sym.Variety('point', np.eye(3), np.zeros(3)), kin.Cell(), np.zeros((10, 6)))
     with pytest.raises(ValueError):
         sym.choose_variety({})
 
 
-@pytest.mark.parametrize("kind", ["plane", "line"])
+@pytest.mark.parametrize('kind', ['plane', 'line'])
 def test_fit_uses_an_analytic_jacobian_matching_finite_differences(kind, monkeypatch):
     rng = np.random.default_rng(11)
     p1 = _random_path(rng, 40)
@@ -257,7 +255,7 @@ def test_fit_uses_an_analytic_jacobian_matching_finite_differences(kind, monkeyp
         calls.append(x0.size)
         return real(fun, x0, jac=jac, **kwargs)
 
-    monkeypatch.setattr(sym, "least_squares", checked)
+    monkeypatch.setattr(sym, 'least_squares', checked)
     sym.fit_variety(p1, p2, kind)
     # Minimal parametrizations: unit normal + offset (3), point + unit direction (4).
-    assert calls and set(calls) == {3 if kind == "plane" else 4}
+    assert calls and set(calls) == {3 if kind == 'plane' else 4}

@@ -1,4 +1,5 @@
 """Fill any ROS message with non-default values, field by field, for round-trip tests."""
+
 import array
 import importlib
 import itertools
@@ -13,11 +14,16 @@ _SCALARS = {
     'char': lambda n: n % 127 or 1,
     'float': lambda n: float(n) + 0.5,
     'double': lambda n: float(n) + 0.25,
-    'int8': lambda n: n % 127 or 1, 'uint8': lambda n: n % 255 or 1,
-    'int16': lambda n: n, 'uint16': lambda n: n,
-    'int32': lambda n: -n, 'uint32': lambda n: n,
-    'int64': lambda n: -n, 'uint64': lambda n: n,
-    'string': lambda n: f'value_{n}', 'wstring': lambda n: f'wide_{n}',
+    'int8': lambda n: n % 127 or 1,
+    'uint8': lambda n: n % 255 or 1,
+    'int16': lambda n: n,
+    'uint16': lambda n: n,
+    'int32': lambda n: -n,
+    'uint32': lambda n: n,
+    'int64': lambda n: -n,
+    'uint64': lambda n: n,
+    'string': lambda n: f'value_{n}',
+    'wstring': lambda n: f'wide_{n}',
 }
 
 
@@ -38,7 +44,7 @@ def _value(type_name: str):
 
 def _field_value(field_type: str):
     if field_type.startswith('sequence<'):
-        inner = field_type[len('sequence<'):-1].split(',')[0]
+        inner = field_type[len('sequence<') : -1].split(',')[0]
         values = [_value(inner) for _ in range(3)]
     elif '[' in field_type and field_type.endswith(']'):
         inner, size = field_type[:-1].split('[')

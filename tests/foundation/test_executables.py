@@ -1,9 +1,10 @@
-"""Every executable of docs/design.md §9.2 starts, shows up on the ROS graph under its node name, and exits 0 on a signal."""
+"""Every executable of docs/design.md §9.2 starts, shows up on the graph under its name, exits 0 on a signal."""
+
 import signal
 
 import pytest
-
 from ros_harness import wait_until
+
 from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
 NODES = [
@@ -43,8 +44,11 @@ def test_node_starts_and_exits_cleanly(ros_node, processes, tmp_path, package, e
     code = processes.stop(proc, sig=sig, timeout=10.0)
     assert code == 0, f'{executable} exit code {code} on {sig!r}:\n{processes.log(proc)}'
     # An ordinary shutdown is no fault: nothing at ERROR or FATAL in the log.
-    bad = [line for line in processes.log(proc).splitlines() if '[ERROR]' in line or '[FATAL]' in line
-           or 'Traceback' in line]
+    bad = [
+        line
+        for line in processes.log(proc).splitlines()
+        if '[ERROR]' in line or '[FATAL]' in line or 'Traceback' in line
+    ]
     assert not bad, f'{executable} logged on {sig!r}:\n' + '\n'.join(bad)
 
 
@@ -54,8 +58,9 @@ def test_cell_launcher_starts_its_graph_and_exits_cleanly(ros_node, processes, s
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.1)  # noqa: E731
     assert wait_until(lambda: {'dmp', 'learner'} <= _node_names(ros_node), 30.0, spin), processes.log(proc)
     assert processes.stop(proc, sig=sig, timeout=15.0) == 0, processes.log(proc)
-    assert wait_until(lambda: not {'dmp', 'learner'} & _node_names(ros_node), 30.0, spin), \
+    assert wait_until(lambda: not {'dmp', 'learner'} & _node_names(ros_node), 30.0, spin), (
         f'cell left nodes running:\n{processes.log(proc)}'
+    )
 
 
 def test_replay_without_a_file_is_refused_with_a_message(processes):

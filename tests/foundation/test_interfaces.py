@@ -1,14 +1,21 @@
 """Every interface of wam_learning_msgs round-trips through DDS on loopback with non-default values."""
+
 import importlib
 import pathlib
 
 import pytest
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-
 from fill import differences, filled
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_harness import wait_until
 
-MSGS_SHARE = pathlib.Path(__file__).resolve().parents[2] / 'ros_ws' / 'install' / 'wam_learning_msgs' / 'share' / 'wam_learning_msgs'
+MSGS_SHARE = (
+    pathlib.Path(__file__).resolve().parents[2]
+    / 'ros_ws'
+    / 'install'
+    / 'wam_learning_msgs'
+    / 'share'
+    / 'wam_learning_msgs'
+)
 MESSAGES = sorted(p.stem for p in (MSGS_SHARE / 'msg').glob('*.msg'))
 SERVICES = sorted(p.stem for p in (MSGS_SHARE / 'srv').glob('*.srv'))
 
@@ -17,8 +24,15 @@ def test_every_declared_interface_is_installed():
     source = pathlib.Path(__file__).resolve().parents[2] / 'src' / 'wam_learning_msgs'
     assert MESSAGES == sorted(p.stem for p in (source / 'msg').glob('*.msg'))
     assert SERVICES == sorted(p.stem for p in (source / 'srv').glob('*.srv'))
-    for required in ('StartEpisode', 'CancelEpisode', 'GetEpisodeStatus', 'GenerateTrajectory',
-                     'FitDemonstration', 'ExecuteRollouts', 'StartRecording'):
+    for required in (
+        'StartEpisode',
+        'CancelEpisode',
+        'GetEpisodeStatus',
+        'GenerateTrajectory',
+        'FitDemonstration',
+        'ExecuteRollouts',
+        'StartRecording',
+    ):
         assert required in SERVICES
     for required in ('EpisodeProgress', 'EpisodeResult', 'DmpParameters'):
         assert required in MESSAGES

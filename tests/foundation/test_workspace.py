@@ -1,4 +1,5 @@
 """The layout of docs/design.md §2, the installed workspace, the pinned venv and the Docker recipe."""
+
 import importlib.metadata
 import pathlib
 import re
@@ -16,8 +17,17 @@ EXECUTABLES = {
 
 
 def test_layout_of_the_repository():
-    for path in ('README.md', 'Makefile', 'scripts/setup.sh', 'ros_ws', 'docker/Dockerfile',
-                 'tests', 'benchmarks', '.ci/run', *(f'src/{p}/package.xml' for p in PACKAGES)):
+    for path in (
+        'README.md',
+        'Makefile',
+        'scripts/setup.sh',
+        'ros_ws',
+        'docker/Dockerfile',
+        'tests',
+        'benchmarks',
+        '.ci/run',
+        *(f'src/{p}/package.xml' for p in PACKAGES),
+    ):
         assert (ROOT / path).exists(), path
     ignored = (ROOT / '.gitignore').read_text().split()
     for path in ('ros_ws/build/', 'ros_ws/install/', 'ros_ws/log/', '.venv/'):
@@ -36,6 +46,7 @@ def test_ament_index_lists_every_package():
         assert (INSTALL / package / 'share' / 'ament_index' / 'resource_index' / 'packages' / package).exists()
         assert (INSTALL / package / 'share' / package / 'package.xml').exists()
     from ament_index_python.packages import get_packages_with_prefixes
+
     assert set(PACKAGES) <= set(get_packages_with_prefixes())
 
 
@@ -43,12 +54,25 @@ def test_interfaces_installed_and_start_episode_fields():
     share = INSTALL / 'wam_learning_msgs' / 'share' / 'wam_learning_msgs'
     assert (share / 'srv' / 'StartEpisode.srv').exists()
     from wam_learning_msgs.srv import StartEpisode
+
     assert StartEpisode.Request.get_fields_and_field_types() == {
-        'task': 'string', 'demo_file': 'string', 'algorithm': 'string', 'reduction': 'string',
-        'latent_dims': 'uint32', 'num_updates': 'uint32', 'rollouts_per_update': 'uint32',
-        'epsilon': 'double', 'backend': 'string', 'seed': 'uint32', 'resume_from': 'string'}
+        'task': 'string',
+        'demo_file': 'string',
+        'algorithm': 'string',
+        'reduction': 'string',
+        'latent_dims': 'uint32',
+        'num_updates': 'uint32',
+        'rollouts_per_update': 'uint32',
+        'epsilon': 'double',
+        'backend': 'string',
+        'seed': 'uint32',
+        'resume_from': 'string',
+    }
     assert StartEpisode.Response.get_fields_and_field_types() == {
-        'accepted': 'boolean', 'episode_id': 'string', 'message': 'string'}
+        'accepted': 'boolean',
+        'episode_id': 'string',
+        'message': 'string',
+    }
 
 
 def _ros_wheel_metadata_dirs() -> set:

@@ -26,9 +26,11 @@ NAMES = [f'wam_j{i}' for i in range(1, 8)]
 def expected_values(k: int, arm_index: int):
     """(position, velocity, effort) lists of message k of arm arm_index."""
     base = float(k) + 0.125 * arm_index
-    return ([base + 0.001 * j for j in range(7)],
-            [-base - 0.01 * j for j in range(7)],
-            [0.5 * base + j for j in range(7)])
+    return (
+        [base + 0.001 * j for j in range(7)],
+        [-base - 0.01 * j for j in range(7)],
+        [0.5 * base + j for j in range(7)],
+    )
 
 
 def expected_pose(k: int, arm_index: int):
@@ -41,16 +43,17 @@ def main() -> int:
     parser.add_argument('--rate', type=float, default=500.0)
     parser.add_argument('--duration', type=float, default=0.0, help='0 = until signalled')
     parser.add_argument('--arms', nargs='+', default=['left', 'right'])
-    parser.add_argument('--pose-every', type=int, default=10,
-                        help='publish a pose every N joint states (0 = no pose)')
+    parser.add_argument('--pose-every', type=int, default=10, help='publish a pose every N joint states (0 = no pose)')
     args = parser.parse_args()
 
     rclpy.init()
     node = rclpy.create_node('test_joint_state_publisher')
-    js_pubs = [node.create_publisher(JointState, f'/{arm}/wam/joint_states', 10)
-               for arm in args.arms]
-    pose_pubs = [node.create_publisher(PoseStamped, f'/{arm}/wam/pose', qos_profile_sensor_data)
-                 for arm in args.arms] if args.pose_every else []
+    js_pubs = [node.create_publisher(JointState, f'/{arm}/wam/joint_states', 10) for arm in args.arms]
+    pose_pubs = (
+        [node.create_publisher(PoseStamped, f'/{arm}/wam/pose', qos_profile_sensor_data) for arm in args.arms]
+        if args.pose_every
+        else []
+    )
     counts = {p.topic_name: 0 for p in js_pubs + pose_pubs}
     stop = threading.Event()
 

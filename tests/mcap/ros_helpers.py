@@ -10,8 +10,7 @@ PUBLISHER = pathlib.Path(__file__).with_name('joint_state_publisher.py')
 
 def spin_for(node, seconds: float) -> None:
     """Spin the test node for a while (lets discovery and callbacks run)."""
-    wait_until(lambda: False, seconds, poll=lambda: node.executor_for_test.spin_once(
-        timeout_sec=0.02))
+    wait_until(lambda: False, seconds, poll=lambda: node.executor_for_test.spin_once(timeout_sec=0.02))
 
 
 def call(node, srv_type, name: str, request, timeout: float = 20.0):

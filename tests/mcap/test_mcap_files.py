@@ -12,11 +12,11 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from wam_dmp_node.core.files import mcap_qos
-from wam_dmp_node.core.files.mcap_types import DELIMITER, message_definition
-from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
 from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles, qos_profiles_yaml
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
+from wam_dmp_node.core.files.mcap_types import DELIMITER, message_definition
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
 NAMES = [f'wam_j{i}' for i in range(1, 8)]
 
@@ -32,22 +32,24 @@ class FakeClock:
 
 
 def joint_state(k: int, stamp_ns: int) -> dict:
-    return {'header': {'stamp': {'sec': stamp_ns // 10**9, 'nanosec': stamp_ns % 10**9},
-                       'frame_id': str(k)},
-            'name': NAMES, 'position': [k + 0.1 * j for j in range(7)],
-            'velocity': [-k - 0.1 * j for j in range(7)], 'effort': []}
+    return {
+        'header': {'stamp': {'sec': stamp_ns // 10**9, 'nanosec': stamp_ns % 10**9}, 'frame_id': str(k)},
+        'name': NAMES,
+        'position': [k + 0.1 * j for j in range(7)],
+        'velocity': [-k - 0.1 * j for j in range(7)],
+        'effort': [],
+    }
 
 
-def write_demo(path: Path, n: int, dt_ns: int = 2_000_000, flush_every: int = 0,
-               compression: str = 'zstd') -> list:
-    """n JointStates on /left/wam/joint_states; with flush_every, a chunk per that many."""
+def write_demo(path: Path, n: int, dt_ns: int = 2_000_000, flush_every: int = 0, compression: str = 'zstd') -> list:
+    """N JointStates on /left/wam/joint_states; with flush_every, a chunk per that many."""
     clock = FakeClock()
     t0 = 1_700_000_000_000_000_000
     stamps = []
-    with McapRecordingWriter(path, clock=clock, flush_period=0.5,
-                             compression=compression) as writer:
-        writer.add_topic('/left/wam/joint_states', 'sensor_msgs/msg/JointState',
-                         [{'reliability': 'reliable', 'depth': 10}])
+    with McapRecordingWriter(path, clock=clock, flush_period=0.5, compression=compression) as writer:
+        writer.add_topic(
+            '/left/wam/joint_states', 'sensor_msgs/msg/JointState', [{'reliability': 'reliable', 'depth': 10}]
+        )
         for k in range(n):
             stamp = t0 + k * dt_ns
             if flush_every and k % flush_every == 0 and k:
@@ -66,9 +68,13 @@ def test_definition_text_follows_rosbag2_layout():
     pose = message_definition('geometry_msgs/msg/PoseStamped')
     pose_headers = [b.splitlines()[0] for b in pose.split(f'\n{DELIMITER}\n')[1:]]
     # Each dependency once, depth first in sorted order, like rosbag2.
-    assert pose_headers == ['MSG: geometry_msgs/Pose', 'MSG: geometry_msgs/Point',
-                            'MSG: geometry_msgs/Quaternion', 'MSG: std_msgs/Header',
-                            'MSG: builtin_interfaces/Time']
+    assert pose_headers == [
+        'MSG: geometry_msgs/Pose',
+        'MSG: geometry_msgs/Point',
+        'MSG: geometry_msgs/Quaternion',
+        'MSG: std_msgs/Header',
+        'MSG: builtin_interfaces/Time',
+    ]
     with pytest.raises(ValueError):
         message_definition('no_such_pkg/msg/Nothing')
     with pytest.raises(ValueError):
@@ -115,8 +121,7 @@ def test_file_layout_and_values(tmp_path):
 def test_chunk_crcs_are_written(tmp_path):
     path = tmp_path / 'crc.mcap'
     write_demo(path, 40, flush_every=10, compression='none')
-    chunks = [r for r in StreamReader(open(path, 'rb'), emit_chunks=True).records
-              if isinstance(r, Chunk)]
+    chunks = [r for r in StreamReader(open(path, 'rb'), emit_chunks=True).records if isinstance(r, Chunk)]
     assert len(chunks) == 4
     assert all(c.uncompressed_crc == zlib.crc32(c.data) != 0 for c in chunks)
 
@@ -168,8 +173,7 @@ def _chunks(path: Path) -> list:
     """(byte offset just past the chunk record, last log time) of each chunk, in file order."""
     with open(path, 'rb') as f:
         summary = make_reader(f).get_summary()
-    return sorted((ci.chunk_start_offset + ci.chunk_length, ci.message_end_time)
-                  for ci in summary.chunk_indexes)
+    return sorted((ci.chunk_start_offset + ci.chunk_length, ci.message_end_time) for ci in summary.chunk_indexes)
 
 
 def test_corrupted_chunk_is_skipped(tmp_path):

@@ -7,17 +7,17 @@ import time
 from pathlib import Path
 
 import pytest
+from joint_state_publisher import expected_pose, expected_values
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rosbags.highlevel import AnyReader
-from std_srvs.srv import Trigger
-from wam_learning_msgs.srv import StartRecording
-
-from joint_state_publisher import expected_pose, expected_values
 from ros_harness import ProcessGroup, wait_until
 from ros_helpers import call, spin_for, start_publisher
+from rosbags.highlevel import AnyReader
+from std_srvs.srv import Trigger
+
 from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
+from wam_learning_msgs.srv import StartRecording
 
 ARMS = ['left', 'right']
 JS = [f'/{a}/wam/joint_states' for a in ARMS]
@@ -36,8 +36,9 @@ def publisher(tmp_path_factory):
 
 
 def start_recorder(processes, out_dir: Path, wait: float = 3.0):
-    return processes.start('wam_dmp_node', 'recorder', ros_args=(
-        '-p', f'output_dir:={out_dir}', '-p', f'type_wait_timeout:={wait}'))
+    return processes.start(
+        'wam_dmp_node', 'recorder', ros_args=('-p', f'output_dir:={out_dir}', '-p', f'type_wait_timeout:={wait}')
+    )
 
 
 def start_request(path: str = '', topics=()) -> StartRecording.Request:
@@ -107,7 +108,8 @@ def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp
     with AnyReader([path]) as bag:
         assert {c.topic: c.msgtype for c in bag.connections} == {
             **{t: 'sensor_msgs/msg/JointState' for t in JS},
-            **{t: 'geometry_msgs/msg/PoseStamped' for t in POSE}}
+            **{t: 'geometry_msgs/msg/PoseStamped' for t in POSE},
+        }
         seen = 0
         for connection, _, raw in bag.messages():
             msg = bag.deserialize(raw, connection.msgtype)
@@ -118,21 +120,20 @@ def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp
     assert seen == count
 
 
-def test_bad_requests_get_success_false_and_node_keeps_serving(publisher, processes, ros_node,
-                                                               tmp_path):
+def test_bad_requests_get_success_false_and_node_keeps_serving(publisher, processes, ros_node, tmp_path):
     # The publisher must be discovered within type_wait for the requests that name it: 3 s is ample
     # on a loaded machine; the unknown topic costs that long once.
     start_recorder(processes, tmp_path, wait=3.0)
     stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request())
     assert not stop.success and 'not recording' in stop.message
 
-    unknown = call(ros_node, StartRecording, '/recorder/start',
-                   start_request(str(tmp_path / 'u.mcap'), ['/no/such/topic']))
+    unknown = call(
+        ros_node, StartRecording, '/recorder/start', start_request(str(tmp_path / 'u.mcap'), ['/no/such/topic'])
+    )
     assert not unknown.success and '/no/such/topic' in unknown.message
     assert not (tmp_path / 'u.mcap').exists()
 
-    unwritable = call(ros_node, StartRecording, '/recorder/start',
-                      start_request('/proc/recorder_test/x.mcap', JS[:1]))
+    unwritable = call(ros_node, StartRecording, '/recorder/start', start_request('/proc/recorder_test/x.mcap', JS[:1]))
     assert not unwritable.success and 'cannot write' in unwritable.message
 
     existing = tmp_path / 'existing.mcap'

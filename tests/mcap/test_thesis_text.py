@@ -4,12 +4,18 @@ import numpy as np
 import pytest
 
 from wam_dmp_node.cli.convert_cli import main as convert_main
-from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
 from wam_dmp_node.core.files.mcap_reader import read_info
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 from wam_dmp_node.core.files.thesis_text import (
-    FullData, N_COLUMNS, WAM_JOINT_NAMES, full_data_to_mcap, mcap_to_full_data, read_full_data,
-    write_full_data)
+    N_COLUMNS,
+    WAM_JOINT_NAMES,
+    FullData,
+    full_data_to_mcap,
+    mcap_to_full_data,
+    read_full_data,
+    write_full_data,
+)
 
 
 def synthetic(n: int = 120, dt: float = 0.0597, seed: int = 3) -> FullData:
@@ -22,7 +28,7 @@ def synthetic(n: int = 120, dt: float = 0.0597, seed: int = 3) -> FullData:
         w = 2 * np.pi * freq[a] * 0.3
         q = amp[a] * np.sin(w * t[:, None] + phase[a])
         qd = amp[a] * w * np.cos(w * t[:, None] + phase[a])
-        qdd = -amp[a] * w ** 2 * np.sin(w * t[:, None] + phase[a])
+        qdd = -amp[a] * w**2 * np.sin(w * t[:, None] + phase[a])
         arms.append((q, qd, qdd))
     (q1, qd1, qdd1), (q2, qd2, qdd2) = arms
     return FullData(t, q1, q2, qd1, qd2, qdd1, qdd2)
@@ -37,10 +43,8 @@ def test_columns_follow_the_thesis_script(tmp_path):
     # Q1 = Qtot(:, [1:8, 16:22, 30:36]), Q2 = Qtot(:, [1, 9:15, 23:29, 37:43]) (1-based).
     q1_cols = np.r_[0:8, 15:22, 29:36]
     q2_cols = np.r_[0, 8:15, 22:29, 36:43]
-    assert np.array_equal(table[:, q1_cols], np.column_stack([data.t, data.q1, data.qd1,
-                                                              data.qdd1]))
-    assert np.array_equal(table[:, q2_cols], np.column_stack([data.t, data.q2, data.qd2,
-                                                              data.qdd2]))
+    assert np.array_equal(table[:, q1_cols], np.column_stack([data.t, data.q1, data.qd1, data.qdd1]))
+    assert np.array_equal(table[:, q2_cols], np.column_stack([data.t, data.q2, data.qd2, data.qdd2]))
 
 
 def test_round_trip_text_mcap_text(tmp_path):
@@ -74,10 +78,16 @@ def test_missing_accelerations_are_differentiated(tmp_path):
             writer.add_topic(topic, 'sensor_msgs/msg/JointState')
             for i, ti in enumerate(data.t):
                 ns = start + int(round(ti * 1e9))
-                writer.write_message(topic, {
-                    'header': {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}},
-                    'name': list(WAM_JOINT_NAMES), 'position': q[i].tolist(),
-                    'velocity': qd[i].tolist() if arm == 'left' else []}, ns)
+                writer.write_message(
+                    topic,
+                    {
+                        'header': {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}},
+                        'name': list(WAM_JOINT_NAMES),
+                        'position': q[i].tolist(),
+                        'velocity': qd[i].tolist() if arm == 'left' else [],
+                    },
+                    ns,
+                )
     back = mcap_to_full_data(path, start_time_ns=None)
     assert np.allclose(back.t, data.t - data.t[0])
     assert np.array_equal(back.qd1, data.qd1)

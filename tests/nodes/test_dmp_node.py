@@ -1,12 +1,13 @@
 """The dmp node as a process: trajectories equal the core's, bad requests are refused, it keeps serving."""
+
 import numpy as np
 import pytest
 
 from wam_cell_description.ros.conversions import trajectory_arrays
-from wam_dmp_node.ros.conversions import parameters_to_msg, rollout_to_msg
 from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
 from wam_dmp_node.core.learning.dmp import DmpConfig, fit_dmp
 from wam_dmp_node.core.learning.parameters import parameters_of
+from wam_dmp_node.ros.conversions import parameters_to_msg, rollout_to_msg
 from wam_learning_msgs.srv import FitDemonstration, GenerateTrajectory
 
 
@@ -82,9 +83,19 @@ def test_bad_requests_are_refused_and_the_node_keeps_serving(dmp_service):
 def test_fit_demonstration_from_a_trajectory(dmp_service):
     demo = min_jerk_demonstration(np.zeros(7), np.ones(7))
     model = fit_dmp(demo, DmpConfig())
-    trajectory = rollout_to_msg(demo.joint_names, demo.dt, type('R', (), {
-        'positions': demo.positions[None], 'velocities': demo.velocities[None],
-        'accelerations': demo.accelerations[None]})())
+    trajectory = rollout_to_msg(
+        demo.joint_names,
+        demo.dt,
+        type(
+            'R',
+            (),
+            {
+                'positions': demo.positions[None],
+                'velocities': demo.velocities[None],
+                'accelerations': demo.accelerations[None],
+            },
+        )(),
+    )
     response = dmp_service('fit', FitDemonstration.Request(demonstration=trajectory, regularization=0.1))
     assert response.success, response.message
     assert response.rms_error < 1e-2
@@ -94,21 +105,26 @@ def test_fit_demonstration_from_a_trajectory(dmp_service):
     for point in positions_only.demonstration.points:
         point.velocities, point.accelerations = [], []
     assert dmp_service('fit', positions_only).success
-    for bad in (FitDemonstration.Request(), FitDemonstration.Request(mcap_file='/nonexistent.mcap', topic='/x'),
-                FitDemonstration.Request(demonstration=trajectory, dt=-1.0)):
+    for bad in (
+        FitDemonstration.Request(),
+        FitDemonstration.Request(mcap_file='/nonexistent.mcap', topic='/x'),
+        FitDemonstration.Request(demonstration=trajectory, dt=-1.0),
+    ):
         response = dmp_service('fit', bad)
         assert not response.success and response.message
 
 
 def test_fit_demonstration_from_an_mcap_recording(dmp_service, tmp_path):
     from demo_files import write_slow_demo
+
     from wam_dmp_node.core.files.demo_sources import load_mcap_demonstrations
 
     recording = tmp_path / 'demo.mcap'
     names = {'left': [f'wam_j{i}' for i in range(1, 8)]}
     write_slow_demo(recording, 'via_point', stretch=2.0, topics={'left': '/left/wam/joint_states'}, joint_names=names)
-    response = dmp_service('fit', FitDemonstration.Request(mcap_file=str(recording), topic='/left/wam/joint_states',
-                                                           dt=0.02))
+    response = dmp_service(
+        'fit', FitDemonstration.Request(mcap_file=str(recording), topic='/left/wam/joint_states', dt=0.02)
+    )
     assert response.success, response.message
     demo = load_mcap_demonstrations(recording, {'left': '/left/wam/joint_states'}, dt=0.02)['left']
     model = fit_dmp(demo, DmpConfig())

@@ -1,15 +1,23 @@
 """The learner node on the kinematic backend: service-started episodes equal the core loop."""
+
 import json
 import pathlib
 
 import numpy as np
 import pytest
-
 from ros_harness import wait_until
+
 from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig
 
-EPISODE_FILES = ('config.json', 'checkpoint.npz', 'progress.csv', 'learning_curve.png',
-                 'learned_parameters.json', 'learned_motion.mcap', 'result.json')
+EPISODE_FILES = (
+    'config.json',
+    'checkpoint.npz',
+    'progress.csv',
+    'learning_curve.png',
+    'learned_parameters.json',
+    'learned_motion.mcap',
+    'result.json',
+)
 
 
 @pytest.fixture
@@ -22,14 +30,30 @@ def learner(cell_client, processes, tmp_path):
 
 
 def test_graph_episode_equals_core_loop(learner):
-    fields = dict(task='via_point', algorithm='reps', reduction='coordination', latent_dims=2,
-                  num_updates=6, rollouts_per_update=20, seed=7)
+    fields = dict(
+        task='via_point',
+        algorithm='reps',
+        reduction='coordination',
+        latent_dims=2,
+        num_updates=6,
+        rollouts_per_update=20,
+        seed=7,
+    )
     response = learner.call('learn', **fields)
     assert response.accepted, response.message
     result = learner.wait_result(response.episode_id, 60.0)
     assert result.state == 'succeeded', result.message
-    core = Episode(EpisodeConfig(task='via_point', algorithm='reps', reduction='coordination', latent_dims=2,
-                                 num_updates=6, rollouts_per_update=20, seed=7))
+    core = Episode(
+        EpisodeConfig(
+            task='via_point',
+            algorithm='reps',
+            reduction='coordination',
+            latent_dims=2,
+            num_updates=6,
+            rollouts_per_update=20,
+            seed=7,
+        )
+    )
     records = core.run()
     expected = np.array([r.mean_reward for r in records])
     np.testing.assert_allclose(result.mean_rewards, expected, rtol=0, atol=1e-9)
@@ -71,8 +95,10 @@ def test_bad_requests_are_refused_and_the_node_keeps_serving(learner, tmp_path):
     seen_at_cancel = len(learner.updates(started.episode_id))
     result = learner.wait_result(started.episode_id, 30.0)
     # It stops within one batch: the update running when the cancel arrived (plus one in flight).
-    assert result.state == 'cancelled' and result.updates_done <= seen_at_cancel + 2, \
-        (result.updates_done, seen_at_cancel)
+    assert result.state == 'cancelled' and result.updates_done <= seen_at_cancel + 2, (
+        result.updates_done,
+        seen_at_cancel,
+    )
     assert not learner.call('cancel').success
     after = learner.call('learn', task='via_point', num_updates=2, rollouts_per_update=10)
     assert after.accepted, after.message
@@ -82,8 +108,11 @@ def test_bad_requests_are_refused_and_the_node_keeps_serving(learner, tmp_path):
 def test_result_is_latched_for_a_late_subscriber(cell_client, learner):
     response = learner.call('learn', task='via_point', num_updates=2, rollouts_per_update=10)
     assert response.accepted
-    assert wait_until(lambda: any(p.state == 'succeeded' for p in learner.progress
-                                  if p.episode_id == response.episode_id), 30.0, learner.spin_once)
+    assert wait_until(
+        lambda: any(p.state == 'succeeded' for p in learner.progress if p.episode_id == response.episode_id),
+        30.0,
+        learner.spin_once,
+    )
     late = cell_client(())
     assert late.wait_result(response.episode_id, 10.0).state == 'succeeded'
 

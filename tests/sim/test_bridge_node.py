@@ -6,17 +6,17 @@ import time
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+rclpy = pytest.importorskip('rclpy')
 from builtin_interfaces.msg import Duration  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from ros_harness import ProcessGroup, wait_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
+
+from wam_cell_description import kinematics as kin  # noqa: E402
 from wam_learning_msgs.msg import BimanualTrajectory  # noqa: E402
 from wam_learning_msgs.srv import ExecuteRollouts  # noqa: E402
-
-from ros_harness import ProcessGroup, wait_until  # noqa: E402
-from wam_cell_description import kinematics as kin  # noqa: E402
 
 NAMES = list(kin.JOINT_NAMES)
 
@@ -29,20 +29,26 @@ class Client:
     def __init__(self):
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node("sim_bridge_test", context=self.context)
+        self.node = rclpy.create_node('sim_bridge_test', context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.states = {"left": [], "right": []}
+        self.states = {'left': [], 'right': []}
         self.rejections = []
         for arm in self.states:
             self.node.create_subscription(
-                JointState, f"/{arm}/wam/joint_states", lambda m, a=arm: self.states[a].append(
-                    (time.monotonic(), np.array(m.position))), QoSProfile(depth=100))
+                JointState,
+                f'/{arm}/wam/joint_states',
+                lambda m, a=arm: self.states[a].append((time.monotonic(), np.array(m.position))),
+                QoSProfile(depth=100),
+            )
         self.node.create_subscription(
-            String, "/sim_bridge/rejections", lambda m: self.rejections.append(m.data),
-            QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.pub = self.node.create_publisher(JointTrajectory, "/left/wam/joint_trajectory", 10)
-        self.rollouts = self.node.create_client(ExecuteRollouts, "/sim_bridge/execute_rollouts")
+            String,
+            '/sim_bridge/rejections',
+            lambda m: self.rejections.append(m.data),
+            QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+        )
+        self.pub = self.node.create_publisher(JointTrajectory, '/left/wam/joint_trajectory', 10)
+        self.rollouts = self.node.create_client(ExecuteRollouts, '/sim_bridge/execute_rollouts')
 
     def spin(self, seconds):
         end = time.monotonic() + seconds
@@ -60,14 +66,17 @@ class Client:
         rclpy.shutdown(context=self.context)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def bridge(tmp_path_factory):
-    group = ProcessGroup(tmp_path_factory.mktemp("sim_bridge"))
-    proc = group.start("wam_sim_bridge", "sim_bridge")
+    group = ProcessGroup(tmp_path_factory.mktemp('sim_bridge'))
+    proc = group.start('wam_sim_bridge', 'sim_bridge')
     client = Client()
     try:
-        assert wait_until(lambda: len(client.states["left"]) > 50 and len(client.states["right"]) > 50, 30.0,
-                          poll=lambda: client.executor.spin_once(timeout_sec=0.05)), group.log(proc)
+        assert wait_until(
+            lambda: len(client.states['left']) > 50 and len(client.states['right']) > 50,
+            30.0,
+            poll=lambda: client.executor.spin_once(timeout_sec=0.05),
+        ), group.log(proc)
         yield group, proc, client
     finally:
         client.close()
@@ -77,12 +86,14 @@ def bridge(tmp_path_factory):
 def test_joint_states_on_the_sim_time_grid(bridge):
     """Stamps are the ticks' sim times k * 2 ms, increasing; and sim time advances (rates are benchmarks)."""
     _, _, client = bridge
-    stamps = {"left": [], "right": []}
+    stamps = {'left': [], 'right': []}
     for arm in stamps:
         client.node.create_subscription(
-            JointState, f"/{arm}/wam/joint_states",
+            JointState,
+            f'/{arm}/wam/joint_states',
             lambda m, a=arm: stamps[a].append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec),
-            QoSProfile(depth=1000))
+            QoSProfile(depth=1000),
+        )
     assert wait_until(lambda: min(len(s) for s in stamps.values()) >= 200, 60.0, poll=lambda: client.spin(0.05))
     for arm, ns in stamps.items():
         ns = np.array(ns, dtype=np.int64)
@@ -107,30 +118,41 @@ def _bad_commands(q):
     out_of_limits = q.copy()
     out_of_limits[5] = 1.7
     msgs = {}
-    m = _traj([0.0, 1.0], [q, q]); m.joint_names = []; msgs["joint names empty"] = m
-    m = _traj([0.0, 1.0], [q, q]); m.joint_names = NAMES[:6] + ["elbow"]; msgs["unknown joint names"] = m
-    m = _traj([0.0, 1.0], [q, q]); m.points = []; msgs["no points"] = m
-    msgs["not strictly increasing"] = _traj([0.0, 1.0, 1.0], [q, q, q])
-    m = _traj([0.0, 1.0], [q, q]); m.points[1].positions = list(q[:6]); msgs["array sizes wrong"] = m
-    m = _traj([0.0, 1.0], [q, q]); m.points[1].positions = [float("nan")] * 7; msgs["NaN/inf"] = m
-    msgs["outside the joint limits"] = _traj([0.0, 5.0], [q, out_of_limits])
-    msgs["velocity over the limit"] = _traj([0.0, 1.0], [q, q], velocities=[np.zeros(7), np.full(7, 3.0)])
-    msgs["first point too far"] = _traj([0.0, 2.0], [far, far])
+    m = _traj([0.0, 1.0], [q, q])
+    m.joint_names = []
+    msgs['joint names empty'] = m
+    m = _traj([0.0, 1.0], [q, q])
+    m.joint_names = NAMES[:6] + ['elbow']
+    msgs['unknown joint names'] = m
+    m = _traj([0.0, 1.0], [q, q])
+    m.points = []
+    msgs['no points'] = m
+    msgs['not strictly increasing'] = _traj([0.0, 1.0, 1.0], [q, q, q])
+    m = _traj([0.0, 1.0], [q, q])
+    m.points[1].positions = list(q[:6])
+    msgs['array sizes wrong'] = m
+    m = _traj([0.0, 1.0], [q, q])
+    m.points[1].positions = [float('nan')] * 7
+    msgs['NaN/inf'] = m
+    msgs['outside the joint limits'] = _traj([0.0, 5.0], [q, out_of_limits])
+    msgs['velocity over the limit'] = _traj([0.0, 1.0], [q, q], velocities=[np.zeros(7), np.full(7, 3.0)])
+    msgs['first point too far'] = _traj([0.0, 2.0], [far, far])
     return msgs
 
 
-@pytest.mark.parametrize("reason", list(_bad_commands(np.zeros(7))))
+@pytest.mark.parametrize('reason', list(_bad_commands(np.zeros(7))))
 def test_invalid_command_rejected_with_reason_and_arm_holds(bridge, reason):
     group, proc, client = bridge
-    q = client.states["left"][-1][1]
+    q = client.states['left'][-1][1]
     n_rej = len(client.rejections)
     mark = time.monotonic()
     client.pub.publish(_bad_commands(q)[reason])
-    assert wait_until(lambda: len(client.rejections) > n_rej, 10.0,
-                      poll=lambda: client.executor.spin_once(timeout_sec=0.01))
-    assert client.rejections[-1].startswith("left:") and reason in client.rejections[-1]
+    assert wait_until(
+        lambda: len(client.rejections) > n_rej, 10.0, poll=lambda: client.executor.spin_once(timeout_sec=0.01)
+    )
+    assert client.rejections[-1].startswith('left:') and reason in client.rejections[-1]
     client.spin(0.5)
-    moved = max(np.abs(p - q).max() for t, p in client.states["left"] if t > mark)
+    moved = max(np.abs(p - q).max() for t, p in client.states['left'] if t > mark)
     assert moved < 1e-3
     assert reason in group.log(proc)  # logged with its reason too
 
@@ -151,19 +173,19 @@ def test_execute_rollouts_returns_measured_trajectories(bridge):
     req = ExecuteRollouts.Request(sample_dt=0.02)
     q = np.array([1.2, 0.5, 0.2, 1.5, 0.1, 0.2, 0.1])
     bad = _rollout(q)
-    bad.left.points[2].positions = [float("inf")] * 7
+    bad.left.points[2].positions = [float('inf')] * 7
     req.rollouts = [_rollout(q), bad, BimanualTrajectory(left=_rollout(q).left)]
     res = client.call(req)
     assert res.success, res.message
     assert list(res.valid) == [True, False, True]
-    assert "NaN/inf" in res.rollout_messages[1]
+    assert 'NaN/inf' in res.rollout_messages[1]
     assert len(res.measured[0].left.points) == 51 and len(res.measured[0].right.points) == 51
     assert res.tracking_rms[0] < 0.01 and res.tracking_rms[2] < 0.01
     end = np.array(res.measured[0].left.points[-1].positions)
     np.testing.assert_allclose(end, q + 0.3, atol=0.01)
 
 
-@pytest.mark.parametrize("sample_dt, rollouts, words", [(0.01, [], "no rollouts"), (-1.0, None, "sample_dt")])
+@pytest.mark.parametrize('sample_dt, rollouts, words', [(0.01, [], 'no rollouts'), (-1.0, None, 'sample_dt')])
 def test_malformed_rollout_request_fails_with_message(bridge, sample_dt, rollouts, words):
     _, _, client = bridge
     req = ExecuteRollouts.Request(sample_dt=sample_dt)
@@ -175,9 +197,10 @@ def test_malformed_rollout_request_fails_with_message(bridge, sample_dt, rollout
 def test_sigterm_exits_cleanly(tmp_path):
     group = ProcessGroup(tmp_path)
     try:
-        proc = group.start("wam_sim_bridge", "sim_bridge", ros_args=("-p", "arms:=[left]", "-p",
-                                                                      "namespaces:=[/solo/wam]"))
-        assert wait_until(lambda: "sim_bridge: arms" in group.log(proc), 30.0)
+        proc = group.start(
+            'wam_sim_bridge', 'sim_bridge', ros_args=('-p', 'arms:=[left]', '-p', 'namespaces:=[/solo/wam]')
+        )
+        assert wait_until(lambda: 'sim_bridge: arms' in group.log(proc), 30.0)
         assert group.stop(proc, signal.SIGTERM, timeout=10.0) == 0
     finally:
         group.stop_all()

@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from wam_cell_description import kinematics as kin
-from wam_cell_description.trajectory_validation import ValidTrajectory
 from wam_cell_description.motion import min_jerk_move
+from wam_cell_description.trajectory_validation import ValidTrajectory
+from wam_cell_description.urdf import physical_inertia, wam_urdf
 from wam_sim_bridge.core.controller import ArmController, interpolate
 from wam_sim_bridge.core.rollouts import ArmCommand, RolloutEngine
-from wam_cell_description.urdf import physical_inertia, wam_urdf
 from wam_sim_bridge.core.world import CellWorld
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope='module')
 def world():
     w = CellWorld()
     yield w
@@ -35,8 +35,8 @@ def test_urdf_limits_and_inertia():
     text = wam_urdf()
     for lo, hi, v in zip(kin.JOINT_LOWER, kin.JOINT_UPPER, kin.VELOCITY_LIMITS):
         assert f'lower="{lo:.12g}" upper="{hi:.12g}"' in text and f'velocity="{v:.12g}"' in text
-    for I in kin.LINK_INERTIAS:
-        full = physical_inertia(I)
+    for inertia in kin.LINK_INERTIAS:
+        full = physical_inertia(inertia)
         eig = np.linalg.eigvalsh(full)
         assert eig.min() > 0 and 2 * eig.max() <= eig.sum() + 1e-15
 
@@ -68,11 +68,11 @@ def test_smooth_trajectory_tracked_below_10_mrad():
         amp = np.array([0.4, 0.4, 0.8, 0.8, 1.0, 1.0, 1.0])  # peak 1.875 * amp / 2 s, within limits
         t, q = _smooth(q_left, amp)
         t, qr = _smooth(kin.mirror_joint_map(q_left), -amp)
-        cmd = {"left": ArmCommand(kin.JOINT_NAMES, t, q), "right": ArmCommand(kin.JOINT_NAMES, t, qr)}
+        cmd = {'left': ArmCommand(kin.JOINT_NAMES, t, q), 'right': ArmCommand(kin.JOINT_NAMES, t, qr)}
         (res,) = engine.run([cmd], 0.01)
         assert res.valid, res.message
-        rms = np.sqrt(np.mean((res.positions["left"] - _smooth(q_left, amp, n=len(res.times))[1]) ** 2))
-        print(f"tracking RMS {res.tracking_rms:.3g} rad (left vs command at samples {rms:.3g})")
+        rms = np.sqrt(np.mean((res.positions['left'] - _smooth(q_left, amp, n=len(res.times))[1]) ** 2))
+        print(f'tracking RMS {res.tracking_rms:.3g} rad (left vs command at samples {rms:.3g})')
         assert res.tracking_rms < 0.01 and rms < 0.01
     finally:
         engine.close()

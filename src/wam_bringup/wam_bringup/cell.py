@@ -9,6 +9,7 @@ Each node runs as `install/<pkg>/lib/<pkg>/<exe> --ros-args ...`, exactly what
 node); SIGINT/SIGTERM stop them all (SIGINT, then SIGKILL after a bounded wait) and
 `cell` exits 0. A node that dies is reported; the others keep running.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,8 +40,10 @@ def find_executable(package: str, executable: str) -> Path:
         path = None
     if path is not None and path.is_file() and os.access(path, os.X_OK):
         return path
-    raise FileNotFoundError(f'executable {executable!r} of package {package!r} not found on AMENT_PREFIX_PATH '
-                            '(source ros_ws/install/setup.bash)')
+    raise FileNotFoundError(
+        f'executable {executable!r} of package {package!r} not found on AMENT_PREFIX_PATH '
+        '(source ros_ws/install/setup.bash)'
+    )
 
 
 def node_command(spec: NodeSpec, params_dir: Path) -> list[str]:
@@ -78,10 +81,15 @@ class Cell:
                 self.log_dir.mkdir(parents=True, exist_ok=True)
                 out = open(self.log_dir / f'{spec.name}.log', 'w')
             self.processes[spec.name] = subprocess.Popen(
-                cmd, stdout=out, stderr=subprocess.STDOUT if out else None,
-                env=dict(os.environ, PYTHONUNBUFFERED='1', **(env or {})))
-            print(f'cell: started {spec.name} ({spec.package}/{spec.executable}), pid {self.processes[spec.name].pid}',
-                  flush=True)
+                cmd,
+                stdout=out,
+                stderr=subprocess.STDOUT if out else None,
+                env=dict(os.environ, PYTHONUNBUFFERED='1', **(env or {})),
+            )
+            print(
+                f'cell: started {spec.name} ({spec.package}/{spec.executable}), pid {self.processes[spec.name].pid}',
+                flush=True,
+            )
 
     def dead(self) -> dict[str, int]:
         """Nodes that have exited, with their exit codes."""
@@ -108,10 +116,11 @@ class Cell:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='cell', description='Start a cell graph from a profile.')
     parser.add_argument('profile', nargs='?', default='sim', help='profile name or YAML path (default: sim)')
-    parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
-                        help='override a node parameter (repeatable)')
+    parser.add_argument(
+        '--set', action='append', default=[], metavar='NODE.PARAM=VALUE', help='override a node parameter (repeatable)'
+    )
     parser.add_argument('--only', action='append', default=[], metavar='NODE', help='start only these nodes')
-    parser.add_argument('--log-dir', type=Path, help='write each node\'s output to <log-dir>/<node>.log')
+    parser.add_argument('--log-dir', type=Path, help="write each node's output to <log-dir>/<node>.log")
     parser.add_argument('--list', action='store_true', help='list the profiles and exit')
     parser.add_argument('--print', action='store_true', help='print the node commands and exit')
     args = parser.parse_args(argv)
@@ -146,8 +155,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 reported.add(name)
                 print(f'cell: {name} exited with code {code}', flush=True)
     codes = cell.stop()
-    print('cell: stopped ' + ', '.join(f'{n} ({c if c is not None else "killed"})' for n, c in codes.items()),
-          flush=True)
+    print(
+        'cell: stopped ' + ', '.join(f'{n} ({c if c is not None else "killed"})' for n, c in codes.items()), flush=True
+    )
     return 0
 
 

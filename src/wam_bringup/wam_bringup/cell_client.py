@@ -1,5 +1,7 @@
-"""One client of the running cell: the services of the recorder, the dmp node, the learner and the
-sim bridge behind plain methods, with the learner's progress and results collected.
+"""One client of the running cell.
+
+The services of the recorder, the dmp node, the learner and the sim bridge behind plain methods,
+with the learner's progress and results collected.
 
 Used by ``make demo`` and the tests (as a robot-learning script would use it)::
 
@@ -24,9 +26,17 @@ from typing import Any, Callable, Iterable
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
+
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
-from wam_learning_msgs.srv import (CancelEpisode, ExecuteRollouts, FitDemonstration, GenerateTrajectory,
-                                   GetEpisodeStatus, StartEpisode, StartRecording)
+from wam_learning_msgs.srv import (
+    CancelEpisode,
+    ExecuteRollouts,
+    FitDemonstration,
+    GenerateTrajectory,
+    GetEpisodeStatus,
+    StartEpisode,
+    StartRecording,
+)
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NO_EPISODE = 'no such episode'
@@ -47,8 +57,9 @@ SERVICES: dict[str, tuple[type, str, Callable[[], Any]]] = {
 class CellClient:
     """Calls the cell's services and follows the learner; every wait is bounded."""
 
-    def __init__(self, node: Node | None = None, spin: Callable[[], None] | None = None,
-                 kinds: Iterable[str] = tuple(SERVICES)) -> None:
+    def __init__(
+        self, node: Node | None = None, spin: Callable[[], None] | None = None, kinds: Iterable[str] = tuple(SERVICES)
+    ) -> None:
         """Use ``node`` (spun by ``spin()``), or a node and executor of its own when none is given."""
         self._owns_node = node is None
         if node is None:
@@ -74,8 +85,9 @@ class CellClient:
         """Process pending callbacks (replies, progress, results) for up to 50 ms."""
         self._spin()
 
-    def wait_until(self, predicate: Callable[[], bool], timeout: float, what: str = '',
-                   alive: Callable[[], bool] = lambda: True) -> bool:
+    def wait_until(
+        self, predicate: Callable[[], bool], timeout: float, what: str = '', alive: Callable[[], bool] = lambda: True
+    ) -> bool:
         """Spin until predicate() holds; False after timeout (s) or as soon as alive() is false."""
         deadline = time.monotonic() + timeout
         while not predicate():
@@ -114,8 +126,9 @@ class CellClient:
         """The results received for an episode (a resumed episode keeps its id)."""
         return [r for r in self.results if r.episode_id == episode_id]
 
-    def wait_result(self, episode_id: str, timeout: float, seen: int = 0,
-                    alive: Callable[[], bool] = lambda: True) -> EpisodeResult:
+    def wait_result(
+        self, episode_id: str, timeout: float, seen: int = 0, alive: Callable[[], bool] = lambda: True
+    ) -> EpisodeResult:
         """The next result of episode_id after the ``seen`` ones already received."""
         if not self.wait_until(lambda: len(self.results_of(episode_id)) > seen, timeout, alive=alive):
             raise TimeoutError(f'no result for episode {episode_id} within {timeout:.0f} s')
@@ -123,8 +136,11 @@ class CellClient:
 
     def updates(self, episode_id: str) -> list[EpisodeProgress]:
         """The episode's progress messages of completed updates, in order."""
-        return [p for p in self.progress if p.episode_id == episode_id and p.update > 0
-                and p.state == EpisodeProgress.STATE_RUNNING]
+        return [
+            p
+            for p in self.progress
+            if p.episode_id == episode_id and p.update > 0 and p.state == EpisodeProgress.STATE_RUNNING
+        ]
 
     def close(self) -> None:
         """Destroy the clients; with a node of its own, the node and executor too."""

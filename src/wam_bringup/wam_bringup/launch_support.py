@@ -2,6 +2,7 @@
 
 `ros2 launch` and the `cell` launcher thus start the same nodes with the same parameters.
 """
+
 from wam_bringup.profiles import load_profile
 
 
@@ -9,10 +10,18 @@ def profile_nodes(profile_name: str) -> list:
     """launch_ros Node actions for every node of a profile."""
     from launch_ros.actions import Node
 
-    return [Node(package=spec.package, executable=spec.executable, name=spec.name,
-                 namespace=spec.namespace, parameters=[spec.parameters] if spec.parameters else [],
-                 remappings=list(spec.remappings.items()), output='screen')
-            for spec in load_profile(profile_name).nodes]
+    return [
+        Node(
+            package=spec.package,
+            executable=spec.executable,
+            name=spec.name,
+            namespace=spec.namespace,
+            parameters=[spec.parameters] if spec.parameters else [],
+            remappings=list(spec.remappings.items()),
+            output='screen',
+        )
+        for spec in load_profile(profile_name).nodes
+    ]
 
 
 def profile_launch_description(default_profile: str):
@@ -21,8 +30,13 @@ def profile_launch_description(default_profile: str):
     from launch.actions import DeclareLaunchArgument, OpaqueFunction
     from launch.substitutions import LaunchConfiguration
 
-    return LaunchDescription([
-        DeclareLaunchArgument('profile', default_value=default_profile,
-                              description='profile name in share/wam_bringup/config or a YAML path'),
-        OpaqueFunction(function=lambda context: profile_nodes(LaunchConfiguration('profile').perform(context))),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                'profile',
+                default_value=default_profile,
+                description='profile name in share/wam_bringup/config or a YAML path',
+            ),
+            OpaqueFunction(function=lambda context: profile_nodes(LaunchConfiguration('profile').perform(context))),
+        ]
+    )

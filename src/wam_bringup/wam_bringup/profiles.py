@@ -13,6 +13,7 @@ graph. Layout:
         parameters: {key: value}      # optional
         remappings: {from: to}        # optional
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -80,10 +81,14 @@ def _spec(name: str, entry: Mapping[str, Any]) -> NodeSpec:
     for key in ('package', 'executable'):
         if not isinstance(entry.get(key), str) or not entry[key]:
             raise ValueError(f'node {name}: {key} missing')
-    return NodeSpec(name=name, package=entry['package'], executable=entry['executable'],
-                    namespace=entry.get('namespace', '') or '',
-                    parameters=dict(entry.get('parameters') or {}),
-                    remappings={str(k): str(v) for k, v in (entry.get('remappings') or {}).items()})
+    return NodeSpec(
+        name=name,
+        package=entry['package'],
+        executable=entry['executable'],
+        namespace=entry.get('namespace', '') or '',
+        parameters=dict(entry.get('parameters') or {}),
+        remappings={str(k): str(v) for k, v in (entry.get('remappings') or {}).items()},
+    )
 
 
 def load_profile(profile: str, overrides: Mapping[str, Any] | None = None) -> Profile:

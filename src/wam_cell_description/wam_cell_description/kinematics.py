@@ -12,8 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-ARMS: tuple[str, str] = ("left", "right")  # the world frame is the left arm's base frame
-JOINT_NAMES: tuple[str, ...] = tuple(f"wam_j{i}" for i in range(1, 8))
+ARMS: tuple[str, str] = ('left', 'right')  # the world frame is the left arm's base frame
+JOINT_NAMES: tuple[str, ...] = tuple(f'wam_j{i}' for i in range(1, 8))
 
 # docs/design.md §3.1 DH table: A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
 DH_ALPHA = np.array([-np.pi / 2, np.pi / 2, -np.pi / 2, np.pi / 2, -np.pi / 2, np.pi / 2, 0.0])
@@ -65,7 +65,7 @@ _COS_ALPHA = np.cos(DH_ALPHA)
 def _as_q(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.ndim == 0 or q.shape[-1] != 7:
-        raise ValueError(f"joint array must have shape (..., 7), got {q.shape}")
+        raise ValueError(f'joint array must have shape (..., 7), got {q.shape}')
     return q
 
 
@@ -74,7 +74,7 @@ def _as_base(base: np.ndarray | None) -> np.ndarray:
         return np.eye(4)
     base = np.asarray(base, dtype=float)
     if base.shape != (4, 4):
-        raise ValueError(f"base transform must be (4, 4), got {base.shape}")
+        raise ValueError(f'base transform must be (4, 4), got {base.shape}')
     return base
 
 
@@ -198,11 +198,11 @@ def _ik_batch(
         for _ in range(3):
             Jm = Jv * mask[:, None, :]
             JJt = Jm @ np.swapaxes(Jm, -1, -2) + (li**2)[:, None, None] * eye3
-            dq = np.einsum("bij,bi->bj", Jm, np.linalg.solve(JJt, ei[..., None])[..., 0])
+            dq = np.einsum('bij,bi->bj', Jm, np.linalg.solve(JJt, ei[..., None])[..., 0])
             if q_rest is not None:
                 null = eye7 - np.linalg.pinv(Jm, rcond=1e-8) @ Jm
                 z = null_gain * (q_rest[idx] - qi) * mask
-                dq += use_null[idx, None] * np.einsum("bij,bj->bi", null, z)
+                dq += use_null[idx, None] * np.einsum('bij,bj->bi', null, z)
             blocked = ((qi <= JOINT_LOWER + at_edge) & (dq < 0)) | ((qi >= JOINT_UPPER - at_edge) & (dq > 0))
             blocked &= mask > 0
             if not blocked.any():
@@ -226,9 +226,9 @@ def _ik_batch(
 def _check_targets(targets: np.ndarray) -> np.ndarray:
     targets = np.asarray(targets, dtype=float)
     if targets.ndim == 0 or targets.shape[-1] != 3:
-        raise ValueError(f"target positions must have shape (..., 3), got {targets.shape}")
+        raise ValueError(f'target positions must have shape (..., 3), got {targets.shape}')
     if not np.all(np.isfinite(targets)):
-        raise ValueError("target positions must be finite")
+        raise ValueError('target positions must be finite')
     return targets
 
 
@@ -259,7 +259,7 @@ def inverse_kinematics(
     q0 = np.broadcast_to(_as_q(q_init), batch + (7,)).reshape(n, 7)
     rest = None if q_rest is None else np.broadcast_to(_as_q(q_rest), batch + (7,)).reshape(n, 7)
     if tol <= 0 or max_iters < 1 or damping <= 0 or restarts < 0:
-        raise ValueError("tol and damping must be positive, max_iters >= 1 and restarts >= 0")
+        raise ValueError('tol and damping must be positive, max_iters >= 1 and restarts >= 0')
     base = _as_base(base)
     q, err = _ik_batch(flat, q0, rest, base, tol, max_iters, damping, null_gain, 0)
     seeds = ([] if rest is None else [rest]) + [np.broadcast_to(HOME, (n, 7))]
@@ -305,7 +305,7 @@ def ik_path(
     """
     targets = _check_targets(targets)
     if targets.ndim < 2 or targets.shape[-2] < 1:
-        raise ValueError(f"path targets must have shape (..., Nt, 3), got {targets.shape}")
+        raise ValueError(f'path targets must have shape (..., Nt, 3), got {targets.shape}')
     batch, Nt = targets.shape[:-2], targets.shape[-2]
     B = int(np.prod(batch, dtype=int))
     q = np.broadcast_to(_as_q(q_init), batch + (7,)).reshape(B, 7).copy()
@@ -352,9 +352,9 @@ class Cell:
 
     def __post_init__(self) -> None:
         if not np.isfinite([self.l1, self.l2, self.l3, self.theta]).all():
-            raise ValueError("cell parameters must be finite")
+            raise ValueError('cell parameters must be finite')
         if np.hypot(np.hypot(self.l1, self.l2), self.l3) < 1e-6:
-            raise ValueError("the two bases must not coincide")
+            raise ValueError('the two bases must not coincide')
 
     @property
     def right_base(self) -> np.ndarray:
@@ -366,9 +366,9 @@ class Cell:
 
     def base(self, arm: str) -> np.ndarray:
         """Base transform of ``'left'`` (identity) or ``'right'``."""
-        if arm == "left":
+        if arm == 'left':
             return np.eye(4)
-        if arm == "right":
+        if arm == 'right':
             return self.right_base
         raise ValueError(f"arm must be 'left' or 'right', got {arm!r}")
 

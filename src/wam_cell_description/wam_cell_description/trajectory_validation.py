@@ -42,20 +42,22 @@ class ValidTrajectory:
     accelerations: np.ndarray | None  # (N, d) or None
 
 
-def _point_array(name: str, rows: Sequence[Sequence[float]], n_points: int, d: int, optional: bool) -> np.ndarray | None:
+def _point_array(
+    name: str, rows: Sequence[Sequence[float]], n_points: int, d: int, optional: bool
+) -> np.ndarray | None:
     """(N, d) array of a per-point field; None when optional and empty in every point."""
     sizes = [len(r) for r in rows]
     if len(rows) != n_points:
-        raise TrajectoryRejected(f"{name}: {len(rows)} rows for {n_points} points")
+        raise TrajectoryRejected(f'{name}: {len(rows)} rows for {n_points} points')
     if optional and all(s == 0 for s in sizes):
         return None
     for i, s in enumerate(sizes):
         if s != d:
-            raise TrajectoryRejected(f"array sizes wrong: point {i} has {s} {name} for {d} joints")
+            raise TrajectoryRejected(f'array sizes wrong: point {i} has {s} {name} for {d} joints')
     arr = np.asarray(rows, dtype=float).reshape(n_points, d)
     if not np.all(np.isfinite(arr)):
         i, j = np.argwhere(~np.isfinite(arr))[0]
-        raise TrajectoryRejected(f"NaN/inf in {name} at point {i}, joint {j}")
+        raise TrajectoryRejected(f'NaN/inf in {name} at point {i}, joint {j}')
     return arr
 
 
@@ -84,30 +86,30 @@ def validate_trajectory(
     expected = list(expected_names)
     d = len(expected)
     if not names:
-        raise TrajectoryRejected("joint names empty")
+        raise TrajectoryRejected('joint names empty')
     unknown = [n for n in names if n not in expected]
     if unknown:
-        raise TrajectoryRejected(f"unknown joint names {unknown}; expected {expected}")
+        raise TrajectoryRejected(f'unknown joint names {unknown}; expected {expected}')
     if len(set(names)) != len(names) or len(names) != d:
         raise TrajectoryRejected(f"joint names {names} are not the arm's set {expected}")
     n = len(times)
     if n == 0 or len(positions) == 0:
-        raise TrajectoryRejected("no points")
+        raise TrajectoryRejected('no points')
     t = np.asarray(times, dtype=float)
     if not np.all(np.isfinite(t)):
-        raise TrajectoryRejected("NaN/inf in time_from_start")
+        raise TrajectoryRejected('NaN/inf in time_from_start')
     if t[0] < 0:
-        raise TrajectoryRejected(f"negative time_from_start {t[0]:.6g} s at point 0")
+        raise TrajectoryRejected(f'negative time_from_start {t[0]:.6g} s at point 0')
     steps = np.diff(t)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0)) + 1
         raise TrajectoryRejected(
-            f"time_from_start not strictly increasing at point {i} ({t[i - 1]:.6g} s then {t[i]:.6g} s)"
+            f'time_from_start not strictly increasing at point {i} ({t[i - 1]:.6g} s then {t[i]:.6g} s)'
         )
     order = [names.index(e) for e in expected]
-    q = _point_array("positions", positions, n, d, optional=False)[:, order]
-    v = None if velocities is None else _point_array("velocities", velocities, n, d, optional=True)
-    a = None if accelerations is None else _point_array("accelerations", accelerations, n, d, optional=True)
+    q = _point_array('positions', positions, n, d, optional=False)[:, order]
+    v = None if velocities is None else _point_array('velocities', velocities, n, d, optional=True)
+    a = None if accelerations is None else _point_array('accelerations', accelerations, n, d, optional=True)
     v = None if v is None else v[:, order]
     a = None if a is None else a[:, order]
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
@@ -115,22 +117,22 @@ def validate_trajectory(
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise TrajectoryRejected(
-            f"position outside the joint limits: point {i} {expected[j]} = {q[i, j]:.6g} rad "
-            f"not in [{lower[j]:.6g}, {upper[j]:.6g}]"
+            f'position outside the joint limits: point {i} {expected[j]} = {q[i, j]:.6g} rad '
+            f'not in [{lower[j]:.6g}, {upper[j]:.6g}]'
         )
     vmax = np.asarray(velocity_limits, float) * (1.0 + VELOCITY_TOLERANCE)
     if v is not None and np.any(np.abs(v) > vmax):
         i, j = np.argwhere(np.abs(v) > vmax)[0]
         raise TrajectoryRejected(
-            f"velocity over the limit: point {i} {expected[j]} = {v[i, j]:.6g} rad/s, limit {velocity_limits[j]:.6g}"
+            f'velocity over the limit: point {i} {expected[j]} = {v[i, j]:.6g} rad/s, limit {velocity_limits[j]:.6g}'
         )
     if n > 1:
         implied = np.abs(np.diff(q, axis=0)) / steps[:, None]
         if np.any(implied > vmax):
             i, j = np.argwhere(implied > vmax)[0]
             raise TrajectoryRejected(
-                f"velocity over the limit: {expected[j]} moves at {implied[i, j]:.6g} rad/s between points "
-                f"{i} and {i + 1}, limit {velocity_limits[j]:.6g}"
+                f'velocity over the limit: {expected[j]} moves at {implied[i, j]:.6g} rad/s between points '
+                f'{i} and {i + 1}, limit {velocity_limits[j]:.6g}'
             )
     if measured_positions is not None:
         measured = np.asarray(measured_positions, dtype=float)
@@ -138,20 +140,21 @@ def validate_trajectory(
         if np.any(gap > start_tolerance):
             j = int(np.argmax(gap))
             raise TrajectoryRejected(
-                f"first point too far from the measured pose: {expected[j]} differs by {gap[j]:.4g} rad "
-                f"(tolerance {start_tolerance:.4g}); move to the start first"
+                f'first point too far from the measured pose: {expected[j]} differs by {gap[j]:.4g} rad '
+                f'(tolerance {start_tolerance:.4g}); move to the start first'
             )
         if t[0] > 0 and np.any(gap / t[0] > vmax):
             j = int(np.argmax(gap / t[0] / vmax))
             raise TrajectoryRejected(
-                f"velocity over the limit: reaching the first point moves {expected[j]} at "
-                f"{gap[j] / t[0]:.6g} rad/s, limit {velocity_limits[j]:.6g}"
+                f'velocity over the limit: reaching the first point moves {expected[j]} at '
+                f'{gap[j] / t[0]:.6g} rad/s, limit {velocity_limits[j]:.6g}'
             )
     return ValidTrajectory(t, q, v, a)
 
 
-def measured_start(measured: np.ndarray, lower: np.ndarray = kin.JOINT_LOWER,
-                   upper: np.ndarray = kin.JOINT_UPPER) -> np.ndarray:
+def measured_start(
+    measured: np.ndarray, lower: np.ndarray = kin.JOINT_LOWER, upper: np.ndarray = kin.JOINT_UPPER
+) -> np.ndarray:
     """A measured pose as the first point of a command from it: clipped into the joint limits.
 
     An arm holding a pose on a limit (the start-up pose has J2 and J4 on theirs) reads a hair
@@ -174,13 +177,15 @@ class TimeScale:
     limit: float  # its limit
 
     def describe(self) -> str:
-        unit = "rad/s" if self.kind == "velocity" else "rad/s^2"
-        return (f"{self.joint} reaches {self.peak:.4g} {unit} ({self.kind} limit {self.limit:.4g} {unit}, "
-                f"margin {self.margin_used:.2f})")
+        unit = 'rad/s' if self.kind == 'velocity' else 'rad/s^2'
+        return (
+            f'{self.joint} reaches {self.peak:.4g} {unit} ({self.kind} limit {self.limit:.4g} {unit}, '
+            f'margin {self.margin_used:.2f})'
+        )
 
     def refusal(self) -> str:
         """Why a demonstration is refused when time scaling is off."""
-        return f"the demonstration is faster than the arm: {self.describe()}; set time_scaling true to slow it down"
+        return f'the demonstration is faster than the arm: {self.describe()}; set time_scaling true to slow it down'
 
     @property
     def margin_used(self) -> float:
@@ -196,12 +201,12 @@ def time_scale_needed(
     velocity_limits: np.ndarray = kin.VELOCITY_LIMITS,
     acceleration_limits: np.ndarray = kin.ACCELERATION_LIMITS,
 ) -> TimeScale:
-    """Smallest factor s >= 1 such that the motion played s times slower stays within ``margin`` of the limits.
+    r"""Smallest factor s >= 1 such that the motion played s times slower stays within ``margin`` of the limits.
 
     Uniform time scaling t' = s t divides velocities by s and accelerations by s^2, so
 
-    .. math:: s = \\max\\Big(1, \\max_j \\frac{|\\dot q_j|}{m \\, \\dot q_{j,max}},
-              \\max_j \\sqrt{\\frac{|\\ddot q_j|}{m \\, \\ddot q_{j,max}}}\\Big)
+    .. math:: s = \max\Big(1, \max_j \frac{|\dot q_j|}{m \, \dot q_{j,max}},
+              \max_j \sqrt{\frac{|\ddot q_j|}{m \, \ddot q_{j,max}}}\Big)
 
     Velocities are the larger of the given ones and those implied by consecutive positions;
     accelerations are the differences of those velocities over the point spacing.
@@ -209,9 +214,9 @@ def time_scale_needed(
     t = np.asarray(times, float)
     q = np.asarray(positions, float)
     if t.ndim != 1 or q.shape[0] != t.size or t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ValueError("need two or more points with strictly increasing times")
+        raise ValueError('need two or more points with strictly increasing times')
     if not 0 < margin <= 1:
-        raise ValueError(f"margin must be in (0, 1], got {margin}")
+        raise ValueError(f'margin must be in (0, 1], got {margin}')
     v = np.gradient(q, t, axis=0)
     if velocities is not None:
         v = np.where(np.abs(velocities) > np.abs(v), velocities, v)
@@ -220,10 +225,20 @@ def time_scale_needed(
     a_ratio = np.sqrt(np.max(np.abs(a), axis=0) / (margin * np.asarray(acceleration_limits, float)))
     jv, ja = int(np.argmax(v_ratio)), int(np.argmax(a_ratio))
     if v_ratio[jv] >= a_ratio[ja]:
-        return TimeScale(max(1.0, float(v_ratio[jv])), joint_names[jv], "velocity",
-                         float(np.max(np.abs(v[:, jv]))), float(velocity_limits[jv]))
-    return TimeScale(max(1.0, float(a_ratio[ja])), joint_names[ja], "acceleration",
-                     float(np.max(np.abs(a[:, ja]))), float(acceleration_limits[ja]))
+        return TimeScale(
+            max(1.0, float(v_ratio[jv])),
+            joint_names[jv],
+            'velocity',
+            float(np.max(np.abs(v[:, jv]))),
+            float(velocity_limits[jv]),
+        )
+    return TimeScale(
+        max(1.0, float(a_ratio[ja])),
+        joint_names[ja],
+        'acceleration',
+        float(np.max(np.abs(a[:, ja]))),
+        float(acceleration_limits[ja]),
+    )
 
 
 def slowest(scales: Sequence[TimeScale]) -> TimeScale:

@@ -11,6 +11,7 @@ mounting housing reaches 0.346 m below it as in the public WAM models
 from __future__ import annotations
 
 import numpy as np
+
 from . import kinematics as kin
 
 # Continuous joint torque (Nm) = motor continuous torque x transmission ratio,
@@ -27,7 +28,7 @@ _FLANGE_MASS = 1e-3  # keeps the flange a proper dynamic link without changing t
 
 
 def _fmt(v: np.ndarray | list[float] | tuple[float, ...]) -> str:
-    return " ".join(f"{float(x):.12g}" for x in v)
+    return ' '.join(f'{float(x):.12g}' for x in v)
 
 
 def _fixed_part(i: int) -> np.ndarray:
@@ -58,14 +59,14 @@ def _inertial_xml(i: int) -> str:
     """Link i's inertial block in URDF link frame L_i = F_i expressed through the fixed part."""
     T = _fixed_part(i)
     com = T[:3, :3] @ kin.LINK_COMS[i] + T[:3, 3]
-    I = physical_inertia(kin.LINK_INERTIAS[i])
+    inertia = physical_inertia(kin.LINK_INERTIAS[i])
     return (
-        "    <inertial>\n"
+        '    <inertial>\n'
         f'      <origin xyz="{_fmt(com)}" rpy="{kin.DH_ALPHA[i]:.12g} 0 0"/>\n'
         f'      <mass value="{kin.LINK_MASSES[i]:.12g}"/>\n'
-        f'      <inertia ixx="{I[0, 0]:.12g}" ixy="{I[0, 1]:.12g}" ixz="{I[0, 2]:.12g}" '
-        f'iyy="{I[1, 1]:.12g}" iyz="{I[1, 2]:.12g}" izz="{I[2, 2]:.12g}"/>\n'
-        "    </inertial>\n"
+        f'      <inertia ixx="{inertia[0, 0]:.12g}" ixy="{inertia[0, 1]:.12g}" ixz="{inertia[0, 2]:.12g}" '
+        f'iyy="{inertia[1, 1]:.12g}" iyz="{inertia[1, 2]:.12g}" izz="{inertia[2, 2]:.12g}"/>\n'
+        '    </inertial>\n'
     )
 
 
@@ -88,13 +89,13 @@ def _segment_geometry(start: np.ndarray, end: np.ndarray, radius: float) -> tupl
 
 def _shape_xml(origin: str, geometry: str, material: str, rgba: str) -> str:
     return (
-        f"    <visual>{origin}<geometry>{geometry}</geometry>"
+        f'    <visual>{origin}<geometry>{geometry}</geometry>'
         f'<material name="{material}"><color rgba="{rgba}"/></material></visual>\n'
-        f"    <collision>{origin}<geometry>{geometry}</geometry></collision>\n"
+        f'    <collision>{origin}<geometry>{geometry}</geometry></collision>\n'
     )
 
 
-def wam_urdf(name: str = "wam") -> str:
+def wam_urdf(name: str = 'wam') -> str:
     """URDF text of one WAM: links ``wam_base``, ``wam_link1..7``, ``wam_flange``; joints ``wam_j1..7``.
 
     Joint limits are the WAM manual's (docs/design.md §3.1), velocity limits the
@@ -110,20 +111,20 @@ def wam_urdf(name: str = "wam") -> str:
         '  <link name="wam_base">\n'
         '    <inertial><origin xyz="0 0 -0.2"/><mass value="9.97"/>'
         '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.05"/></inertial>\n'
-        + _shape_xml(*base_geom, "base_grey", "0.3 0.3 0.3 1")
-        + "  </link>\n"
+        + _shape_xml(*base_geom, 'base_grey', '0.3 0.3 0.3 1')
+        + '  </link>\n'
     )
-    parent = "wam_base"
+    parent = 'wam_base'
     parent_T = np.eye(4)
     for i in range(7):
-        link = f"wam_link{i + 1}"
+        link = f'wam_link{i + 1}'
         T = _fixed_part(i)
         start, end = np.zeros(3), T[:3, 3]
         parts.append(
             f'  <link name="{link}">\n'
             + _inertial_xml(i)
-            + _shape_xml(*_segment_geometry(start, end, _LINK_RADII[i]), "link_silver", "0.75 0.75 0.78 1")
-            + "  </link>\n"
+            + _shape_xml(*_segment_geometry(start, end, _LINK_RADII[i]), 'link_silver', '0.75 0.75 0.78 1')
+            + '  </link>\n'
         )
         rpy = _rpy(parent_T[:3, :3])
         parts.append(
@@ -134,21 +135,21 @@ def wam_urdf(name: str = "wam") -> str:
             f'    <limit lower="{kin.JOINT_LOWER[i]:.12g}" upper="{kin.JOINT_UPPER[i]:.12g}" '
             f'effort="{EFFORT_LIMITS[i]:.12g}" velocity="{kin.VELOCITY_LIMITS[i]:.12g}"/>\n'
             '    <dynamics damping="0" friction="0"/>\n'
-            "  </joint>\n"
+            '  </joint>\n'
         )
         parent, parent_T = link, T
     parts.append(
         '  <link name="wam_flange">\n'
         f'    <inertial><mass value="{_FLANGE_MASS}"/>'
         '<inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" iyz="0" izz="1e-7"/></inertial>\n'
-        "  </link>\n"
+        '  </link>\n'
         '  <joint name="wam_flange_joint" type="fixed">\n'
         '    <parent link="wam_link7"/><child link="wam_flange"/>\n'
         f'    <origin xyz="{_fmt(parent_T[:3, 3])}" rpy="{_fmt(_rpy(parent_T[:3, :3]))}"/>\n'
-        "  </joint>\n"
-        "</robot>\n"
+        '  </joint>\n'
+        '</robot>\n'
     )
-    return "".join(parts)
+    return ''.join(parts)
 
 
 def _rpy(R: np.ndarray) -> np.ndarray:
@@ -159,8 +160,8 @@ def _rpy(R: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
-def write_wam_urdf(path: str, name: str = "wam") -> str:
+def write_wam_urdf(path: str, name: str = 'wam') -> str:
     """Write :func:`wam_urdf` to ``path`` and return the path."""
-    with open(path, "w", encoding="utf-8") as f:
+    with open(path, 'w', encoding='utf-8') as f:
         f.write(wam_urdf(name))
     return path

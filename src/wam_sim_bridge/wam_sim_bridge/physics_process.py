@@ -71,9 +71,9 @@ class LoopConfig:
 
 
 class HandPath:
-    """A teaching hand's targets on the control grid: position and velocity per tick.
+    r"""A teaching hand's targets on the control grid: position and velocity per tick.
 
-    .. math:: f = K (x_d(t) - x) + D (\\dot x_d(t) - \\dot x), \\; |f| \\le f_{max}
+    .. math:: f = K (x_d(t) - x) + D (\dot x_d(t) - \dot x), \; |f| \le f_{max}
 
     Before the first stamp the hand holds the path's first point; at it the arm goes into free
     drive (on that tick, however late the path's messages came); after the last it lets go.
@@ -85,7 +85,7 @@ class HandPath:
         last = int(math.floor(times[-1] / dt + 1e-9))
         ticks = np.arange(first, last + 1) * dt
         if len(times) >= 2:
-            spline = CubicSpline(times, points, axis=0, bc_type="clamped")
+            spline = CubicSpline(times, points, axis=0, bc_type='clamped')
             self.positions, self.velocities = spline(ticks), spline(ticks, 1)
         else:
             self.positions, self.velocities = points[:1].copy(), np.zeros((1, 3))
@@ -105,21 +105,22 @@ class PhysicsLoop:
     def __init__(self, config: LoopConfig, ready_timeout: float = 60.0) -> None:
         """Start the physics process and wait (bounded) until its loop runs."""
         self.n_arms = len(config.initial_positions)
-        ctx = mp.get_context("spawn")
-        self._shared = ctx.RawArray("d", _HEADER + self.n_arms * 7)
+        ctx = mp.get_context('spawn')
+        self._shared = ctx.RawArray('d', _HEADER + self.n_arms * 7)
         # Callbacks of a multi-threaded executor send concurrently; a Connection is not thread-safe.
         self._send_lock = threading.Lock()
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_main, args=(child, config, self._shared), name="sim_bridge_physics",
-                                 daemon=True)
+        self._proc = ctx.Process(
+            target=_main, args=(child, config, self._shared), name='sim_bridge_physics', daemon=True
+        )
         self._proc.start()
         child.close()
         try:
             if not self._conn.poll(ready_timeout):
-                raise RuntimeError(f"the physics process did not start within {ready_timeout} s")
+                raise RuntimeError(f'the physics process did not start within {ready_timeout} s')
             status, detail = self._conn.recv()
-            if status != "ready":
-                raise RuntimeError(f"the physics process failed to start: {detail}")
+            if status != 'ready':
+                raise RuntimeError(f'the physics process failed to start: {detail}')
         except BaseException:  # a failure, or a shutdown while waiting: never leave the process behind
             self.close()
             raise
@@ -147,7 +148,7 @@ class PhysicsLoop:
         if self._proc is None:
             return
         try:
-            self._conn.send(("stop",))
+            self._conn.send(('stop',))
         except (OSError, BrokenPipeError):
             pass
         self._proc.join(timeout)
@@ -163,12 +164,12 @@ class PhysicsLoop:
 
 def _set_realtime(priority: int) -> str:
     if priority <= 0:
-        return "normal scheduling"
+        return 'normal scheduling'
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        return f"SCHED_FIFO priority {priority}"
+        return f'SCHED_FIFO priority {priority}'
     except (PermissionError, OSError) as exc:
-        return f"normal scheduling (SCHED_FIFO {priority} refused: {exc})"
+        return f'normal scheduling (SCHED_FIFO {priority} refused: {exc})'
 
 
 def _main(conn, config: LoopConfig, shared) -> None:
@@ -183,7 +184,7 @@ def _main(conn, config: LoopConfig, shared) -> None:
     try:
         loop = _Loop(config, shared, stop)
     except Exception as exc:
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        conn.send(('error', f'{type(exc).__name__}: {exc}'))
         return
     try:
         loop.run(conn)
@@ -200,8 +201,9 @@ class _Loop:
         self.shared = shared
         self.world = CellWorld(initial_positions=config.initial_positions, **config.world_kwargs)
         self.dt = self.world.control_period
-        self.model = CellWorld(arms=("left",), floor=False, time_step=self.world.time_step,
-                               substeps=self.world.substeps)
+        self.model = CellWorld(
+            arms=('left',), floor=False, time_step=self.world.time_step, substeps=self.world.substeps
+        )
         q0 = np.asarray(config.initial_positions, float)
         self.ctrl = [ArmController(self._gravity, q0[b]) for b in range(len(q0))]
         self.hand: list[HandPath | None] = [None] * len(q0)
@@ -209,12 +211,18 @@ class _Loop:
         self.tick = 0
         self.context = rclpy.context.Context()
         rclpy.init(args=[], context=self.context)
-        self.node = rclpy.create_node("sim_bridge_physics", context=self.context, use_global_arguments=False,
-                                      start_parameter_services=False, enable_rosout=True)
+        self.node = rclpy.create_node(
+            'sim_bridge_physics',
+            context=self.context,
+            use_global_arguments=False,
+            start_parameter_services=False,
+            enable_rosout=True,
+        )
         # A reliable writer can only repair what its history still holds: 0.2 s of ticks lets
         # a reader that was descheduled for a while (a recorder on a loaded machine) catch up.
-        state_qos = QoSProfile(depth=int(round(0.2 / self.dt)), reliability=ReliabilityPolicy.RELIABLE,
-                               history=HistoryPolicy.KEEP_LAST)
+        state_qos = QoSProfile(
+            depth=int(round(0.2 / self.dt)), reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+        )
         latest_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
         self._make_messages(state_qos, latest_qos)
         self.scheduling = _set_realtime(config.realtime_priority)
@@ -227,14 +235,15 @@ class _Loop:
         self.pub_js = [node.create_publisher(JointState, t, state_qos) for t in topics[driver.JOINT_STATES]]
         self.pub_pose = [node.create_publisher(PoseStamped, t, state_qos) for t in topics[driver.POSE]]
         self.pub_done = [node.create_publisher(Bool, t, state_qos) for t in topics[driver.MOVE_IS_DONE]]
-        self.pub_clock = (node.create_publisher(Clock, self.config.clock_topic, latest_qos)
-                          if self.config.clock_topic else None)
+        self.pub_clock = (
+            node.create_publisher(Clock, self.config.clock_topic, latest_qos) if self.config.clock_topic else None
+        )
         # One message per arm and topic, refilled every tick: publish() has copied it into the
         # middleware when it returns, and no per-tick objects means fewer collections.
         self.js_msgs = [JointState(name=list(self.config.joint_names)) for _ in self.pub_js]
         self.pose_msgs = [PoseStamped() for _ in self.pub_pose]
         for ps in self.pose_msgs:
-            ps.header.frame_id = "world"
+            ps.header.frame_id = 'world'
         self.done_msg = Bool()
         self.clock_msg = Clock()
 
@@ -246,25 +255,26 @@ class _Loop:
     def _handle(self, command: tuple) -> bool:
         """Apply one command from the node; False means stop."""
         kind = command[0]
-        if kind == "stop":
+        if kind == 'stop':
             return False
         b = command[1]
-        if kind == "track":
+        if kind == 'track':
             self.ctrl[b].track(command[2])
-        elif kind == "hold":
+        elif kind == 'hold':
             self.ctrl[b].hold(self._q[b])
-        elif kind == "free":
+        elif kind == 'free':
             self.ctrl[b].free()
-        elif kind == "gravity_comp":
+        elif kind == 'gravity_comp':
             self.ctrl[b].set_gravity_comp(command[2])
-        elif kind == "wrench":
+        elif kind == 'wrench':
             self.wrench[b] = (np.asarray(command[2], float), self.tick + self.config.force_ticks)
-        elif kind == "hand_path":
+        elif kind == 'hand_path':
             path = self.hand[b] = command[2]
             if path is not None and self.tick > path.first:
                 self.ctrl[b].free()
                 self.node.get_logger().warn(
-                    f"teacher path of arm {b} arrived {(self.tick - path.first) * self.dt:.3f} s after its start")
+                    f'teacher path of arm {b} arrived {(self.tick - path.first) * self.dt:.3f} s after its start'
+                )
         return True
 
     def _hand_force(self, b: int, target: np.ndarray, target_velocity: np.ndarray) -> np.ndarray:
@@ -276,8 +286,8 @@ class _Loop:
     # --- the loop ----------------------------------------------------------------------
 
     def run(self, conn) -> None:
-        conn.send(("ready", self.scheduling))
-        self.node.get_logger().info(f"physics loop: {1.0 / self.dt:g} Hz, {self.scheduling}")
+        conn.send(('ready', self.scheduling))
+        self.node.get_logger().info(f'physics loop: {1.0 / self.dt:g} Hz, {self.scheduling}')
         cfg, w, dt = self.config, self.world, self.dt
         n_arms = len(self.ctrl)
         view = np.frombuffer(self.shared, dtype=float)

@@ -21,8 +21,8 @@ local, depth 50) and ``/clock`` (at clock_rate) when use_sim_clock is true.
 
 QoS: joint_states and pose are reliable, keep-last with 0.2 s of history (so a reliable reader
 that was descheduled for a while still gets its repairs; a reader on default QoS matches), the
-command topics reliable depth 10; teacher_path reliable depth 1; teacher_wrench is best effort depth 1 (only the newest force
-matters); /clock is best effort depth 1 like Gazebo's.
+command topics reliable depth 10; teacher_path reliable depth 1; teacher_wrench is best effort
+depth 1 (only the newest force matters); /clock is best effort depth 1 like Gazebo's.
 
 The physics + publish loop runs in a process of its own (physics_process.py): ticks on a fixed
 grid, stamped with the tick's sim time, paced on wall deadlines; batch rollouts run in a worker
@@ -34,8 +34,8 @@ from __future__ import annotations
 import math
 import sys
 import threading
-from functools import partial
 import time
+from functools import partial
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -46,21 +46,21 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
+
+from wam_cell_description import driver_interface as driver
 from wam_cell_description import kinematics as kin
-from wam_cell_description.trajectory_validation import TrajectoryRejected, validate_trajectory
+from wam_cell_description.motion import min_jerk_move
 from wam_cell_description.ros.conversions import path_arrays, trajectory_fields, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import declare, declare_cell
+from wam_cell_description.trajectory_validation import TrajectoryRejected, validate_trajectory
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
-
-from wam_cell_description.motion import min_jerk_move
 
 from .core.controller import build_reference
 from .core.rollouts import ArmCommand, RolloutEngine, RolloutWorker
 from .core.world import ARMS, CellWorld, default_start
 from .physics_process import HandPath, LoopConfig, PhysicsLoop
-from wam_cell_description import driver_interface as driver
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
@@ -81,16 +81,16 @@ def checked_path(msg: Path) -> tuple[np.ndarray, np.ndarray]:
     """Sim-time stamps (N,) and positions (N, 3) of a hand path; ValueError when it is unusable."""
     n = len(msg.poses)
     if n > MAX_PATH_POSES:
-        raise ValueError(f"{n} poses, at most {MAX_PATH_POSES}")
+        raise ValueError(f'{n} poses, at most {MAX_PATH_POSES}')
     times, points = path_arrays(msg)
     if not np.all(np.isfinite(points)):
-        raise ValueError("non-finite position")
+        raise ValueError('non-finite position')
     if np.any(np.linalg.norm(points, axis=1) > WORKSPACE_RADIUS):
-        raise ValueError(f"a target is more than {WORKSPACE_RADIUS} m from the world origin")
+        raise ValueError(f'a target is more than {WORKSPACE_RADIUS} m from the world origin')
     if n > 1 and np.any(np.diff(times) <= 0):
-        raise ValueError("stamps not strictly increasing")
+        raise ValueError('stamps not strictly increasing')
     if n > 1 and times[-1] - times[0] > MAX_PATH_DURATION:
-        raise ValueError(f"the path lasts {times[-1] - times[0]:.1f} s, at most {MAX_PATH_DURATION:g} s")
+        raise ValueError(f'the path lasts {times[-1] - times[0]:.1f} s, at most {MAX_PATH_DURATION:g} s')
     return times, points
 
 
@@ -98,87 +98,127 @@ class SimBridgeNode(Node):
     """PyBullet two-WAM cell serving the per-arm driver interface."""
 
     def __init__(self) -> None:
-        super().__init__("sim_bridge")
+        super().__init__('sim_bridge')
         p = partial(declare, self)
-        self.arm_names = list(p("arms", list(ARMS), "arms in the cell (left, right or both)"))
-        namespaces = list(p("namespaces", [driver.namespace(a) for a in self.arm_names], "driver namespace of each arm"))
-        self.rate = float(p("publish_rate", 500.0, "control and joint_states/pose publish rate (Hz)", low=10.0, high=2000.0))
-        physics_rate = float(p("physics_rate", 1000.0, "physics step rate (Hz), >= publish_rate", low=10.0, high=10000.0))
-        self.use_sim_clock = bool(p("use_sim_clock", True, "stamp with simulation time and publish /clock"))
-        clock_rate = float(p("clock_rate", 100.0, "/clock publish rate (Hz), at most publish_rate", low=1.0, high=2000.0))
-        gui = bool(p("gui", False, "open the PyBullet GUI"))
+        self.arm_names = list(p('arms', list(ARMS), 'arms in the cell (left, right or both)'))
+        namespaces = list(
+            p('namespaces', [driver.namespace(a) for a in self.arm_names], 'driver namespace of each arm')
+        )
+        self.rate = float(
+            p('publish_rate', 500.0, 'control and joint_states/pose publish rate (Hz)', low=10.0, high=2000.0)
+        )
+        physics_rate = float(
+            p('physics_rate', 1000.0, 'physics step rate (Hz), >= publish_rate', low=10.0, high=10000.0)
+        )
+        self.use_sim_clock = bool(p('use_sim_clock', True, 'stamp with simulation time and publish /clock'))
+        clock_rate = float(
+            p('clock_rate', 100.0, '/clock publish rate (Hz), at most publish_rate', low=1.0, high=2000.0)
+        )
+        gui = bool(p('gui', False, 'open the PyBullet GUI'))
         cell = declare_cell(self)
-        initial = [float(x) for x in p(
-            "initial_positions", default_start().tolist(), "start joint positions (rad): 7, or 7 per arm"
-        )]
-        self.start_tolerance = float(p(
-            "start_tolerance", 0.05, "largest joint gap between measured pose and first trajectory point (rad)",
-            low=0.0, high=1.0,
-        ))
-        self.home_speed = float(p(
-            "home_speed_fraction", 0.5, "go_home peak joint speed as a fraction of the velocity limits",
-            low=0.01, high=1.0,
-        ))
-        status_rate = float(p("status_rate", 50.0, "move_is_done publish rate (Hz)", low=1.0, high=2000.0))
-        force_timeout = float(p(
-            "teacher_force_timeout", 0.1, "a teacher wrench is applied this long after its message (s, sim time)",
-            low=0.001, high=10.0,
-        ))
-        self.max_force = float(p("teacher_max_force", 300.0, "teacher force norm is clipped to this (N)", low=0.0, high=2000.0))
-        hand_stiffness = float(p("teacher_stiffness", 1000.0, "teaching hand spring toward teacher_path (N/m)", low=0.0, high=1e5))
-        hand_damping = float(p("teacher_damping", 40.0, "teaching hand damper toward the path velocity (N s/m)", low=0.0, high=1e4))
-        max_lag = float(p("max_lag", 0.05, "a loop further behind its wall schedule re-anchors it (s)", low=0.002, high=10.0))
-        priority = int(p("realtime_priority", 0, "SCHED_FIFO priority of the physics loop (1-99); 0: normal", low=0, high=99))
-        self.rollout_timeout = float(p("rollout_timeout", 600.0, "longest wait for one execute_rollouts batch (s)", low=1.0, high=86400.0))
-        use_worker = bool(p(
-            "rollout_worker_process", True, "run batch rollouts in a child process (false: in this process)"
-        ))
+        initial = [
+            float(x)
+            for x in p('initial_positions', default_start().tolist(), 'start joint positions (rad): 7, or 7 per arm')
+        ]
+        self.start_tolerance = float(
+            p(
+                'start_tolerance',
+                0.05,
+                'largest joint gap between measured pose and first trajectory point (rad)',
+                low=0.0,
+                high=1.0,
+            )
+        )
+        self.home_speed = float(
+            p(
+                'home_speed_fraction',
+                0.5,
+                'go_home peak joint speed as a fraction of the velocity limits',
+                low=0.01,
+                high=1.0,
+            )
+        )
+        status_rate = float(p('status_rate', 50.0, 'move_is_done publish rate (Hz)', low=1.0, high=2000.0))
+        force_timeout = float(
+            p(
+                'teacher_force_timeout',
+                0.1,
+                'a teacher wrench is applied this long after its message (s, sim time)',
+                low=0.001,
+                high=10.0,
+            )
+        )
+        self.max_force = float(
+            p('teacher_max_force', 300.0, 'teacher force norm is clipped to this (N)', low=0.0, high=2000.0)
+        )
+        hand_stiffness = float(
+            p('teacher_stiffness', 1000.0, 'teaching hand spring toward teacher_path (N/m)', low=0.0, high=1e5)
+        )
+        hand_damping = float(
+            p('teacher_damping', 40.0, 'teaching hand damper toward the path velocity (N s/m)', low=0.0, high=1e4)
+        )
+        max_lag = float(
+            p('max_lag', 0.05, 'a loop further behind its wall schedule re-anchors it (s)', low=0.002, high=10.0)
+        )
+        priority = int(
+            p('realtime_priority', 0, 'SCHED_FIFO priority of the physics loop (1-99); 0: normal', low=0, high=99)
+        )
+        self.rollout_timeout = float(
+            p('rollout_timeout', 600.0, 'longest wait for one execute_rollouts batch (s)', low=1.0, high=86400.0)
+        )
+        use_worker = bool(
+            p('rollout_worker_process', True, 'run batch rollouts in a child process (false: in this process)')
+        )
         if len(namespaces) != len(self.arm_names) or self.rate <= 0 or physics_rate < self.rate:
-            raise ValueError("need one namespace per arm and 0 < publish_rate <= physics_rate")
+            raise ValueError('need one namespace per arm and 0 < publish_rate <= physics_rate')
         if not 0 < clock_rate <= self.rate or not 0 < status_rate <= self.rate:
-            raise ValueError("clock_rate and status_rate must be in (0, publish_rate]")
+            raise ValueError('clock_rate and status_rate must be in (0, publish_rate]')
         if not 0 <= priority <= 99 or not max_lag > 0:
-            raise ValueError("realtime_priority must be in [0, 99] and max_lag positive")
+            raise ValueError('realtime_priority must be in [0, 99] and max_lag positive')
         substeps = max(1, int(round(physics_rate / self.rate)))
         if len(initial) == 7:
             initial *= len(self.arm_names)
         if len(initial) != 7 * len(self.arm_names):
-            raise ValueError("initial_positions needs 7 values, or 7 per arm")
+            raise ValueError('initial_positions needs 7 values, or 7 per arm')
         q0 = np.asarray(initial, float).reshape(len(self.arm_names), 7)
         world_kwargs = dict(cell=cell, arms=tuple(self.arm_names), time_step=1.0 / physics_rate, substeps=substeps)
         # Planning model: a single-arm world (the dynamics of an upright base do not depend on
         # where it stands) for the feed-forward of commanded trajectories.
-        self._model = CellWorld(arms=("left",), floor=False, time_step=1.0 / physics_rate, substeps=substeps)
+        self._model = CellWorld(arms=('left',), floor=False, time_step=1.0 / physics_rate, substeps=substeps)
         self.dt = self._model.control_period
         self._model_lock = threading.Lock()
         self._gravity_comp = [True] * len(self.arm_names)
-        ns_list = ["/" + ns.strip("/") for ns in namespaces]
+        ns_list = ['/' + ns.strip('/') for ns in namespaces]
         resolve = self.resolve_topic_name
-        self._loop = PhysicsLoop(LoopConfig(
-            world_kwargs=dict(world_kwargs, gui=gui),
-            initial_positions=q0,
-            topics={kind: [resolve(f"{ns}/{kind}") for ns in ns_list]
-                    for kind in (driver.JOINT_STATES, driver.POSE, driver.MOVE_IS_DONE)},
-            clock_topic=resolve("/clock") if self.use_sim_clock else None,
-            clock_every=max(1, int(round(self.rate / clock_rate))),
-            status_every=max(1, int(round(self.rate / status_rate))),
-            sim_stamps=self.use_sim_clock,
-            hand_stiffness=hand_stiffness,
-            hand_damping=hand_damping,
-            max_force=self.max_force,
-            force_ticks=max(1, int(round(force_timeout / self.dt))),
-            max_lag=max_lag,
-            realtime_priority=priority,
-            joint_names=tuple(kin.JOINT_NAMES),
-        ))
+        self._loop = PhysicsLoop(
+            LoopConfig(
+                world_kwargs=dict(world_kwargs, gui=gui),
+                initial_positions=q0,
+                topics={
+                    kind: [resolve(f'{ns}/{kind}') for ns in ns_list]
+                    for kind in (driver.JOINT_STATES, driver.POSE, driver.MOVE_IS_DONE)
+                },
+                clock_topic=resolve('/clock') if self.use_sim_clock else None,
+                clock_every=max(1, int(round(self.rate / clock_rate))),
+                status_every=max(1, int(round(self.rate / status_rate))),
+                sim_stamps=self.use_sim_clock,
+                hand_stiffness=hand_stiffness,
+                hand_damping=hand_damping,
+                max_force=self.max_force,
+                force_ticks=max(1, int(round(force_timeout / self.dt))),
+                max_lag=max_lag,
+                realtime_priority=priority,
+                joint_names=tuple(kin.JOINT_NAMES),
+            )
+        )
         try:
             self._serve(ns_list, world_kwargs, use_worker)
         except BaseException:  # e.g. a shutdown during start-up: never leave the physics process behind
             self._loop.close()
             raise
         self.get_logger().info(
-            f"sim_bridge: arms {self.arm_names} in {ns_list}, {self.rate:g} Hz loop ({self._loop.scheduling}), "
-            f"physics {physics_rate:g} Hz, sim clock {f'{clock_rate:g} Hz' if self.use_sim_clock else 'off'}"
+            f'sim_bridge: arms {self.arm_names} in {ns_list}, {self.rate:g} Hz loop ({self._loop.scheduling}), '
+            f'physics {physics_rate:g} Hz, sim clock {f"{clock_rate:g} Hz" if self.use_sim_clock else "off"}'
         )
 
     def _serve(self, ns_list: list[str], world_kwargs: dict, use_worker: bool) -> None:
@@ -191,33 +231,47 @@ class SimBridgeNode(Node):
         self._rollout_group = MutuallyExclusiveCallbackGroup()
         for b, ns in enumerate(ns_list):
             self.create_subscription(
-                JointTrajectory, f"{ns}/{driver.JOINT_TRAJECTORY}", lambda m, b=b: self._on_trajectory(b, m), STATE_QOS,
+                JointTrajectory,
+                f'{ns}/{driver.JOINT_TRAJECTORY}',
+                lambda m, b=b: self._on_trajectory(b, m),
+                STATE_QOS,
                 callback_group=cbg,
             )
             self.create_subscription(
-                WrenchStamped, f"{ns}/{driver.TEACHER_WRENCH}", lambda m, b=b: self._on_wrench(b, m), LATEST_QOS,
+                WrenchStamped,
+                f'{ns}/{driver.TEACHER_WRENCH}',
+                lambda m, b=b: self._on_wrench(b, m),
+                LATEST_QOS,
                 callback_group=cbg,
             )
             self.create_subscription(
-                Path, f"{ns}/{driver.TEACHER_PATH}", lambda m, b=b: self._on_hand_path(b, m), PATH_QOS, callback_group=cbg,
-            )
-            self.create_service(Trigger, f"{ns}/{driver.GO_HOME}", lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg)
-            self.create_service(
-                SetBool, f"{ns}/{driver.HOLD_JOINT_POS}", lambda rq, rs, b=b: self._hold(b, rq, rs), callback_group=cbg
-            )
-            self.create_service(
-                SetBool, f"{ns}/{driver.GRAVITY_COMP}", lambda rq, rs, b=b: self._gravity_comp_srv(b, rq, rs),
+                Path,
+                f'{ns}/{driver.TEACHER_PATH}',
+                lambda m, b=b: self._on_hand_path(b, m),
+                PATH_QOS,
                 callback_group=cbg,
             )
-        self.pub_reject = self.create_publisher(String, "/sim_bridge/rejections", REJECTION_QOS)
+            self.create_service(
+                Trigger, f'{ns}/{driver.GO_HOME}', lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg
+            )
+            self.create_service(
+                SetBool, f'{ns}/{driver.HOLD_JOINT_POS}', lambda rq, rs, b=b: self._hold(b, rq, rs), callback_group=cbg
+            )
+            self.create_service(
+                SetBool,
+                f'{ns}/{driver.GRAVITY_COMP}',
+                lambda rq, rs, b=b: self._gravity_comp_srv(b, rq, rs),
+                callback_group=cbg,
+            )
+        self.pub_reject = self.create_publisher(String, '/sim_bridge/rejections', REJECTION_QOS)
         self.create_service(
-            ExecuteRollouts, "/sim_bridge/execute_rollouts", self._execute_rollouts, callback_group=self._rollout_group
+            ExecuteRollouts, '/sim_bridge/execute_rollouts', self._execute_rollouts, callback_group=self._rollout_group
         )
         self.create_timer(0.5, self._watch_loop, callback_group=cbg)
 
     def _watch_loop(self) -> None:
         if self.exit_code is None and not self._loop.alive():
-            self.get_logger().error("the physics process ended; sim_bridge stops")
+            self.get_logger().error('the physics process ended; sim_bridge stops')
             self.exit_code = 1
 
     # --- model -------------------------------------------------------------------------------
@@ -236,48 +290,44 @@ class SimBridgeNode(Node):
 
     def _track(self, b: int, traj, q_now: np.ndarray) -> None:
         gravity = None if self._gravity_comp[b] else self._gravity
-        self._loop.send("track", b, build_reference(traj, q_now, self.dt, self._dynamics, gravity))
+        self._loop.send('track', b, build_reference(traj, q_now, self.dt, self._dynamics, gravity))
 
     # --- commands ----------------------------------------------------------------------------
 
     def _reject(self, b: int, reason: str) -> None:
         arm = self.arm_names[b]
-        self.get_logger().error(f"{arm}: trajectory rejected: {reason}")
-        self.pub_reject.publish(String(data=f"{arm}: {reason}"))
-        self._loop.send("hold", b)
+        self.get_logger().error(f'{arm}: trajectory rejected: {reason}')
+        self.pub_reject.publish(String(data=f'{arm}: {reason}'))
+        self._loop.send('hold', b)
 
     def _on_trajectory(self, b: int, msg: JointTrajectory) -> None:
         try:
             names, times, pos, vel, acc = trajectory_fields(msg)
             q_now = self.measured(b)
-            traj = validate_trajectory(
-                names, times, pos, vel, acc, q_now, start_tolerance=self.start_tolerance
-            )
+            traj = validate_trajectory(names, times, pos, vel, acc, q_now, start_tolerance=self.start_tolerance)
             self._track(b, traj, q_now)
-            self.get_logger().info(
-                f"{self.arm_names[b]}: tracking {len(times)} points over {traj.times[-1]:.3g} s"
-            )
+            self.get_logger().info(f'{self.arm_names[b]}: tracking {len(times)} points over {traj.times[-1]:.3g} s')
         except TrajectoryRejected as exc:
             self._reject(b, str(exc))
         except Exception as exc:
-            self._reject(b, f"{type(exc).__name__}: {exc}")
+            self._reject(b, f'{type(exc).__name__}: {exc}')
 
     def _on_hand_path(self, b: int, msg: Path) -> None:
         try:
             times, points = checked_path(msg)
-            self._loop.send("hand_path", b, HandPath(times, points, self.dt) if len(times) else None)
+            self._loop.send('hand_path', b, HandPath(times, points, self.dt) if len(times) else None)
         except ValueError as exc:
-            self.get_logger().warn(f"{self.arm_names[b]}: teacher path dropped: {exc}")
+            self.get_logger().warn(f'{self.arm_names[b]}: teacher path dropped: {exc}')
 
     def _on_wrench(self, b: int, msg: WrenchStamped) -> None:
         f = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z], float)
         if not np.all(np.isfinite(f)):
-            self.get_logger().warn(f"{self.arm_names[b]}: non-finite teacher wrench dropped")
+            self.get_logger().warn(f'{self.arm_names[b]}: non-finite teacher wrench dropped')
             return
         norm = float(np.linalg.norm(f))
         if norm > self.max_force:
             f *= self.max_force / norm
-        self._loop.send("wrench", b, f)
+        self._loop.send('wrench', b, f)
 
     def _go_home(self, b: int, response):
         try:
@@ -285,32 +335,32 @@ class SimBridgeNode(Node):
             move = min_jerk_move(q_now, default_start(), self.home_speed)
             self._track(b, move, q_now)
             response.success = True
-            response.message = f"moving home in {move.times[-1]:.2f} s"
+            response.message = f'moving home in {move.times[-1]:.2f} s'
         except Exception as exc:
-            response.success, response.message = False, f"{type(exc).__name__}: {exc}"
+            response.success, response.message = False, f'{type(exc).__name__}: {exc}'
         return response
 
     def _hold(self, b: int, request, response):
         try:
             if request.data:
-                self._loop.send("hold", b)
-                response.message = "holding the measured joint positions"
+                self._loop.send('hold', b)
+                response.message = 'holding the measured joint positions'
             else:
-                self._loop.send("free", b)
-                response.message = "free drive (gravity compensated)" if self._gravity_comp[b] else "free drive"
+                self._loop.send('free', b)
+                response.message = 'free drive (gravity compensated)' if self._gravity_comp[b] else 'free drive'
             response.success = True
         except Exception as exc:
-            response.success, response.message = False, f"{type(exc).__name__}: {exc}"
+            response.success, response.message = False, f'{type(exc).__name__}: {exc}'
         return response
 
     def _gravity_comp_srv(self, b: int, request, response):
         try:
             self._gravity_comp[b] = bool(request.data)
-            self._loop.send("gravity_comp", b, bool(request.data))
+            self._loop.send('gravity_comp', b, bool(request.data))
             response.success = True
-            response.message = f"gravity compensation {'on' if request.data else 'off'}"
+            response.message = f'gravity compensation {"on" if request.data else "off"}'
         except Exception as exc:
-            response.success, response.message = False, f"{type(exc).__name__}: {exc}"
+            response.success, response.message = False, f'{type(exc).__name__}: {exc}'
         return response
 
     # --- batch rollouts ----------------------------------------------------------------------
@@ -320,21 +370,21 @@ class SimBridgeNode(Node):
             self._fill_rollouts(request, response)
         except Exception as exc:
             response.success = False
-            response.message = f"{type(exc).__name__}: {exc}"
+            response.message = f'{type(exc).__name__}: {exc}'
             response.measured, response.tracking_rms, response.valid, response.rollout_messages = [], [], [], []
-            self.get_logger().error(f"execute_rollouts failed: {response.message}")
+            self.get_logger().error(f'execute_rollouts failed: {response.message}')
         return response
 
     def _fill_rollouts(self, request, response) -> None:
         if len(request.rollouts) == 0:
-            raise ValueError("no rollouts in the request")
+            raise ValueError('no rollouts in the request')
         sample_dt = float(request.sample_dt)
         if not math.isfinite(sample_dt) or sample_dt < 0:
-            raise ValueError(f"sample_dt must be finite and >= 0, got {sample_dt}")
+            raise ValueError(f'sample_dt must be finite and >= 0, got {sample_dt}')
         batch = []
         for r in request.rollouts:
             rollout = {}
-            for arm in ("left", "right"):
+            for arm in ('left', 'right'):
                 traj = getattr(r, arm)
                 if len(traj.points) > 0:  # an arm this cell lacks is rejected by the engine
                     rollout[arm] = ArmCommand(*trajectory_fields(traj))
@@ -350,15 +400,16 @@ class SimBridgeNode(Node):
             out = BimanualTrajectory()
             if res.valid:
                 for arm in self.arm_names:
-                    setattr(out, arm, trajectory_msg(kin.JOINT_NAMES, res.times, res.positions[arm],
-                                                     res.velocities[arm]))
+                    setattr(
+                        out, arm, trajectory_msg(kin.JOINT_NAMES, res.times, res.positions[arm], res.velocities[arm])
+                    )
             response.measured.append(out)
-            response.tracking_rms.append(float(res.tracking_rms) if res.valid else float("nan"))
+            response.tracking_rms.append(float(res.tracking_rms) if res.valid else float('nan'))
             response.valid.append(bool(res.valid))
             response.rollout_messages.append(res.message)
         n_ok = sum(r.valid for r in results)
         response.success = True
-        response.message = f"{n_ok}/{len(results)} rollouts executed in {time.monotonic() - t0:.2f} s"
+        response.message = f'{n_ok}/{len(results)} rollouts executed in {time.monotonic() - t0:.2f} s'
 
     # --- shutdown ----------------------------------------------------------------------------
 
@@ -370,9 +421,9 @@ class SimBridgeNode(Node):
 
 
 def main(args=None) -> int:
-    """Jazzy main() idiom (wam_dmp_node.node_main.run_node): SIGINT and SIGTERM exit 0."""
+    """Run the bridge (wam_cell_description.ros.node_main.run_node): SIGINT and SIGTERM exit 0."""
     return run_node(SimBridgeNode, args, finished=lambda node: node.exit_code is not None)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

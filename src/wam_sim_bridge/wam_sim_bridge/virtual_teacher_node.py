@@ -20,8 +20,8 @@ from __future__ import annotations
 import math
 import sys
 import threading
-from functools import partial
 import time
+from functools import partial
 
 import numpy as np
 from nav_msgs.msg import Path
@@ -33,19 +33,19 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
+
+from wam_cell_description import driver_interface as driver
 from wam_cell_description import kinematics as kin
-from wam_cell_description.trajectory_validation import measured_start
+from wam_cell_description.kinematics import ARMS
+from wam_cell_description.motion import min_jerk_move
 from wam_cell_description.ros.conversions import joint_state_arrays, path_msg, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import declare, declare_cell
-
-from wam_cell_description.motion import min_jerk_move
+from wam_cell_description.trajectory_validation import measured_start
 
 from .core.controller import interpolate
 from .core.teacher import MirrorPath, start_configurations
 from .sim_bridge_node import PATH_QOS, STATE_QOS
-from wam_cell_description import driver_interface as driver
-from wam_cell_description.kinematics import ARMS
 
 ARRIVED = 2e-3  # rad and rad/s: the arms are at the path start, at rest
 
@@ -54,33 +54,57 @@ class VirtualTeacherNode(Node):
     """Moves the sim arms like a person doing a two-hand kinesthetic demonstration."""
 
     def __init__(self) -> None:
-        super().__init__("virtual_teacher")
+        super().__init__('virtual_teacher')
         # The hand path is stamped in the bridge's simulated time.
-        self.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         p = partial(declare, self)
-        namespaces = list(p("namespaces", [driver.namespace(a) for a in ARMS], "driver namespaces of the left and right arm"))
+        namespaces = list(
+            p('namespaces', [driver.namespace(a) for a in ARMS], 'driver namespaces of the left and right arm')
+        )
         cell = declare_cell(self)
         self.path = MirrorPath(
-            left_start=np.array(p("left_start", [0.2, 0.5, 0.05], "left hand path start, world frame (m)"), float),
-            left_end=np.array(p("left_end", [0.36, 0.6, 0.3], "left hand path end, world frame (m)"), float),
-            arc_height=float(p("arc_height", 0.12, "height of the vertical arc over the straight line (m)", low=-1.0, high=1.0)),
-            duration=float(p("duration", 6.0, "time to guide the hands along the path (s, sim time)", low=0.1, high=100.0)),
+            left_start=np.array(p('left_start', [0.2, 0.5, 0.05], 'left hand path start, world frame (m)'), float),
+            left_end=np.array(p('left_end', [0.36, 0.6, 0.3], 'left hand path end, world frame (m)'), float),
+            arc_height=float(
+                p('arc_height', 0.12, 'height of the vertical arc over the straight line (m)', low=-1.0, high=1.0)
+            ),
+            duration=float(
+                p('duration', 6.0, 'time to guide the hands along the path (s, sim time)', low=0.1, high=100.0)
+            ),
             cell=cell,
         )
-        self.seed = np.array(p(
-            "ik_seed", [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0], "left arm IK seed and rest pose for the path start (rad)"
-        ), float)
-        self.path_rate = float(p("path_rate", 100.0, "samples per second of the sent hand path (Hz)", low=1.0, high=1000.0))
-        self.lead = float(p("lead_time", 1.0, "the path starts this long after it is sent (s, sim time)", low=0.01, high=60.0))
-        self.prepare_speed = float(p(
-            "prepare_speed_fraction", 0.3, "peak joint speed of the move to the path start, fraction of the limits",
-            low=0.01, high=1.0,
-        ))
-        self.settle = float(p("settle_time", 0.5, "keep pulling toward the path end this long after it (s)", low=0.0, high=60.0))
-        self.hold_at_end = bool(p("hold_at_end", True, "hold the measured pose (hold_joint_pos true) at the end"))
-        self.timeout = float(p("timeout", 60.0, "longest wait for joint_states and /clock, and for each step (s)", low=0.1, high=3600.0))
+        self.seed = np.array(
+            p(
+                'ik_seed',
+                [1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0],
+                'left arm IK seed and rest pose for the path start (rad)',
+            ),
+            float,
+        )
+        self.path_rate = float(
+            p('path_rate', 100.0, 'samples per second of the sent hand path (Hz)', low=1.0, high=1000.0)
+        )
+        self.lead = float(
+            p('lead_time', 1.0, 'the path starts this long after it is sent (s, sim time)', low=0.01, high=60.0)
+        )
+        self.prepare_speed = float(
+            p(
+                'prepare_speed_fraction',
+                0.3,
+                'peak joint speed of the move to the path start, fraction of the limits',
+                low=0.01,
+                high=1.0,
+            )
+        )
+        self.settle = float(
+            p('settle_time', 0.5, 'keep pulling toward the path end this long after it (s)', low=0.0, high=60.0)
+        )
+        self.hold_at_end = bool(p('hold_at_end', True, 'hold the measured pose (hold_joint_pos true) at the end'))
+        self.timeout = float(
+            p('timeout', 60.0, 'longest wait for joint_states and /clock, and for each step (s)', low=0.1, high=3600.0)
+        )
         if not (self.path_rate > 0 and self.lead > 0 and self.settle >= 0 and self.timeout > 0):
-            raise ValueError("path_rate, lead_time and timeout must be positive, settle_time >= 0")
+            raise ValueError('path_rate, lead_time and timeout must be positive, settle_time >= 0')
         self.bases = [cell.base(a) for a in ARMS]
         self._lock = threading.Lock()
         self._q: list[np.ndarray | None] = [None, None]
@@ -88,19 +112,21 @@ class VirtualTeacherNode(Node):
         cbg = ReentrantCallbackGroup()
         self.pub_path, self.pub_traj, self.hold_clients = [], [], []
         for b, ns in enumerate(namespaces):
-            ns = "/" + ns.strip("/")
+            ns = '/' + ns.strip('/')
             self.create_subscription(
-                JointState, f"{ns}/{driver.JOINT_STATES}", lambda m, b=b: self._on_state(b, m),
+                JointState,
+                f'{ns}/{driver.JOINT_STATES}',
+                lambda m, b=b: self._on_state(b, m),
                 # Depth 1: the newest state (start move, path error) is enough; the recorder keeps all.
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST),
                 callback_group=cbg,
             )
-            self.pub_path.append(self.create_publisher(Path, f"{ns}/{driver.TEACHER_PATH}", PATH_QOS))
-            self.pub_traj.append(self.create_publisher(JointTrajectory, f"{ns}/{driver.JOINT_TRAJECTORY}", STATE_QOS))
-            self.hold_clients.append(self.create_client(SetBool, f"{ns}/{driver.HOLD_JOINT_POS}", callback_group=cbg))
+            self.pub_path.append(self.create_publisher(Path, f'{ns}/{driver.TEACHER_PATH}', PATH_QOS))
+            self.pub_traj.append(self.create_publisher(JointTrajectory, f'{ns}/{driver.JOINT_TRAJECTORY}', STATE_QOS))
+            self.hold_clients.append(self.create_client(SetBool, f'{ns}/{driver.HOLD_JOINT_POS}', callback_group=cbg))
         self.exit_code: int | None = None
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._script, name="teacher_script", daemon=True)
+        self._thread = threading.Thread(target=self._script, name='teacher_script', daemon=True)
         self._thread.start()
 
     def _sim_now(self) -> float:
@@ -122,7 +148,7 @@ class VirtualTeacherNode(Node):
         n = int(np.ceil((self.path.duration + self.settle) * self.path_rate)) + 1
         t = np.arange(n) / self.path_rate
         targets = self.path.targets(t)[0][:, b]
-        return path_msg(t0 + t, targets, "world")
+        return path_msg(t0 + t, targets, 'world')
 
     # --- the script ----------------------------------------------------------------------
 
@@ -137,10 +163,10 @@ class VirtualTeacherNode(Node):
     def _set_hold(self, hold: bool) -> None:
         for b, client in enumerate(self.hold_clients):
             if not client.wait_for_service(timeout_sec=10.0):
-                raise RuntimeError(f"{ARMS[b]} hold_joint_pos service not available")
+                raise RuntimeError(f'{ARMS[b]} hold_joint_pos service not available')
             future = client.call_async(SetBool.Request(data=hold))
             if not self._wait(future.done, 10.0) or not future.result().success:
-                raise RuntimeError(f"{ARMS[b]} hold_joint_pos({hold}) failed")
+                raise RuntimeError(f'{ARMS[b]} hold_joint_pos({hold}) failed')
 
     def _move_to(self, q_goal: np.ndarray) -> None:
         """Slow joint moves from the measured poses to q_goal (2, 7), waited for."""
@@ -158,11 +184,13 @@ class VirtualTeacherNode(Node):
             # At rest at the start: a demonstration that begins from a still-moving arm would carry
             # that motion into free drive.
             with self._lock:
-                return all(np.max(np.abs(self._q[b] - q_goal[b])) < ARRIVED and np.max(np.abs(self._qd[b])) < ARRIVED
-                           for b in range(2))
+                return all(
+                    np.max(np.abs(self._q[b] - q_goal[b])) < ARRIVED and np.max(np.abs(self._qd[b])) < ARRIVED
+                    for b in range(2)
+                )
 
         if not self._wait(arrived, longest * 10.0 + self.timeout):
-            raise RuntimeError("the arms did not reach the path start (trajectory rejected? see sim_bridge log)")
+            raise RuntimeError('the arms did not reach the path start (trajectory rejected? see sim_bridge log)')
 
     def _end_errors(self) -> np.ndarray:
         """Distance (m) of each flange from its path's end point."""
@@ -174,13 +202,13 @@ class VirtualTeacherNode(Node):
     def _script(self) -> None:
         try:
             if not self._wait(lambda: all(q is not None for q in self._q) and self._sim_now() > 0, self.timeout):
-                raise RuntimeError("no joint_states from both arms or no /clock")
+                raise RuntimeError('no joint_states from both arms or no /clock')
             # The states come from the bridge's physics process: its command side may be matched later.
             publishers = self.pub_traj + self.pub_path
             if not self._wait(lambda: all(pub.get_subscription_count() > 0 for pub in publishers), self.timeout):
-                raise RuntimeError("the bridge does not subscribe to joint_trajectory and teacher_path")
+                raise RuntimeError('the bridge does not subscribe to joint_trajectory and teacher_path')
             q_start = start_configurations(self.path, self.seed)
-            self.get_logger().info("moving both arms to the path start")
+            self.get_logger().info('moving both arms to the path start')
             self._move_to(q_start)
             # On the path's own sample grid (a multiple of the control period): two demonstrations
             # then put the same targets on the same ticks from their start.
@@ -191,23 +219,23 @@ class VirtualTeacherNode(Node):
             for b, publisher in enumerate(self.pub_path):
                 publisher.publish(self.path_message(b, t0))
             self.get_logger().info(
-                f"free drive: guiding both hands for {self.path.duration:g} s from sim time {t0:.3f} s"
+                f'free drive: guiding both hands for {self.path.duration:g} s from sim time {t0:.3f} s'
             )
             # Sim time may run slower than the wall clock on a busy machine: bound the wait generously.
             if not self._wait(lambda: self._sim_now() >= end, 10.0 * (end - t0 + self.lead) + self.timeout):
-                raise RuntimeError("sim time did not reach the end of the path")
+                raise RuntimeError('sim time did not reach the end of the path')
             if self.hold_at_end:
                 self._set_hold(True)
             errors = self._end_errors()
             self.get_logger().info(
-                f"demonstration done: flanges {errors[0] * 1e3:.2f} / {errors[1] * 1e3:.2f} mm from the path end"
+                f'demonstration done: flanges {errors[0] * 1e3:.2f} / {errors[1] * 1e3:.2f} mm from the path end'
             )
             self.exit_code = 0
         except Exception as exc:
             if self._stop.is_set():  # shut down mid-script: no failure of the demonstration
-                self.get_logger().info(f"virtual teacher stopped before the end ({exc})")
+                self.get_logger().info(f'virtual teacher stopped before the end ({exc})')
                 return
-            self.get_logger().error(f"virtual teacher failed: {type(exc).__name__}: {exc}")
+            self.get_logger().error(f'virtual teacher failed: {type(exc).__name__}: {exc}')
             self.exit_code = 1
 
     def destroy_node(self) -> None:
@@ -217,11 +245,12 @@ class VirtualTeacherNode(Node):
 
 
 def main(args=None) -> int:
-    """Jazzy main() idiom; ends by itself after the demonstration (0), on error (1), SIGINT/SIGTERM (0)."""
+    """Run the teacher: it ends by itself after the demonstration (0), on error (1), SIGINT/SIGTERM (0)."""
     # One executor thread: the script runs in its own thread and only waits on futures.
-    return run_node(VirtualTeacherNode, args, make_executor=SingleThreadedExecutor,
-                    finished=lambda node: node.exit_code is not None)
+    return run_node(
+        VirtualTeacherNode, args, make_executor=SingleThreadedExecutor, finished=lambda node: node.exit_code is not None
+    )
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

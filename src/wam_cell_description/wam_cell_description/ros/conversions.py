@@ -39,14 +39,19 @@ def stamp_seconds(msg: TimeMsg) -> float:
     return Time.from_msg(msg).nanoseconds * 1e-9
 
 
-def trajectory_msg(joint_names: Sequence[str], times: Sequence[float], positions: np.ndarray,
-                   velocities: np.ndarray | None = None,
-                   accelerations: np.ndarray | None = None) -> JointTrajectory:
+def trajectory_msg(
+    joint_names: Sequence[str],
+    times: Sequence[float],
+    positions: np.ndarray,
+    velocities: np.ndarray | None = None,
+    accelerations: np.ndarray | None = None,
+) -> JointTrajectory:
     """(N, d) arrays at times (N,) from the start -> JointTrajectory (zero stamp: start on receipt)."""
     points = []
     for i, t in enumerate(times):
-        point = JointTrajectoryPoint(positions=np.asarray(positions[i], float).tolist(),
-                                     time_from_start=duration_msg(float(t)))
+        point = JointTrajectoryPoint(
+            positions=np.asarray(positions[i], float).tolist(), time_from_start=duration_msg(float(t))
+        )
         if velocities is not None:
             point.velocities = np.asarray(velocities[i], float).tolist()
         if accelerations is not None:
@@ -55,20 +60,29 @@ def trajectory_msg(joint_names: Sequence[str], times: Sequence[float], positions
     return JointTrajectory(joint_names=list(joint_names), points=points)
 
 
-def sampled_trajectory_msg(joint_names: Sequence[str], dt: float, positions: np.ndarray,
-                           velocities: np.ndarray | None = None,
-                           accelerations: np.ndarray | None = None) -> JointTrajectory:
+def sampled_trajectory_msg(
+    joint_names: Sequence[str],
+    dt: float,
+    positions: np.ndarray,
+    velocities: np.ndarray | None = None,
+    accelerations: np.ndarray | None = None,
+) -> JointTrajectory:
     """(N, d) arrays sampled every dt -> JointTrajectory with time_from_start = i·dt."""
     return trajectory_msg(joint_names, dt * np.arange(len(positions)), positions, velocities, accelerations)
 
 
-def trajectory_fields(msg: JointTrajectory) -> tuple[list[str], list[float], list[list[float]],
-                                                     list[list[float]], list[list[float]]]:
+def trajectory_fields(
+    msg: JointTrajectory,
+) -> tuple[list[str], list[float], list[list[float]], list[list[float]], list[list[float]]]:
     """(names, times, positions, velocities, accelerations) as plain lists, ragged as sent."""
     points = msg.points
-    return (list(msg.joint_names), [duration_seconds(p.time_from_start) for p in points],
-            [list(p.positions) for p in points], [list(p.velocities) for p in points],
-            [list(p.accelerations) for p in points])
+    return (
+        list(msg.joint_names),
+        [duration_seconds(p.time_from_start) for p in points],
+        [list(p.positions) for p in points],
+        [list(p.velocities) for p in points],
+        [list(p.accelerations) for p in points],
+    )
 
 
 def trajectory_arrays(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -111,8 +125,9 @@ def joint_state_arrays(msg: JointState, joint_names: Sequence[str]) -> tuple[np.
     return q, qd
 
 
-def fill_joint_state(msg: JointState, stamp: TimeMsg, positions: np.ndarray, velocities: np.ndarray,
-                     efforts: np.ndarray) -> None:
+def fill_joint_state(
+    msg: JointState, stamp: TimeMsg, positions: np.ndarray, velocities: np.ndarray, efforts: np.ndarray
+) -> None:
     """Refill a preallocated JointState (the 500 Hz loop reuses one message per arm)."""
     msg.header.stamp = stamp
     msg.position, msg.velocity, msg.effort = positions.tolist(), velocities.tolist(), efforts.tolist()

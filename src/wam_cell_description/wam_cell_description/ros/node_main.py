@@ -1,4 +1,5 @@
 """The Jazzy main() idiom shared by every executable of the project."""
+
 import os
 import signal
 import sys
@@ -11,9 +12,12 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 
-def run_node(make_node: Callable[[], Node], args: Optional[list] = None,
-             make_executor: Callable[[], Executor] = lambda: MultiThreadedExecutor(num_threads=4),
-             finished: Optional[Callable[[Node], bool]] = None) -> int:
+def run_node(
+    make_node: Callable[[], Node],
+    args: Optional[list] = None,
+    make_executor: Callable[[], Executor] = lambda: MultiThreadedExecutor(num_threads=4),
+    finished: Optional[Callable[[Node], bool]] = None,
+) -> int:
     """Init, spin make_node() on make_executor() (multi-threaded by default), shut down cleanly.
 
     SIGINT goes to rclpy, which shuts the context down; SIGTERM only ends the loop, so

@@ -19,9 +19,16 @@ from rclpy.parameter import Parameter
 from ..kinematics import Cell
 
 
-def declare(node: Node, name: str, default: Any, description: str, *,
-            low: float | int | None = None, high: float | int | None = None,
-            read_only: bool = True) -> Any:
+def declare(
+    node: Node,
+    name: str,
+    default: Any,
+    description: str,
+    *,
+    low: float | int | None = None,
+    high: float | int | None = None,
+    read_only: bool = True,
+) -> Any:
     """Declare ``name`` and return its value.
 
     ``low``/``high`` give an inclusive range: an integer range for an int default, a
@@ -33,13 +40,21 @@ def declare(node: Node, name: str, default: Any, description: str, *,
         if isinstance(default, bool) or not isinstance(default, (int, float)):
             raise TypeError(f'parameter {name}: a range needs a numeric default, got {default!r}')
         if isinstance(default, int):
-            descriptor.integer_range = [IntegerRange(
-                from_value=int(-2**63 if low is None else low), to_value=int(2**63 - 1 if high is None else high),
-                step=0)]
+            descriptor.integer_range = [
+                IntegerRange(
+                    from_value=int(-(2**63) if low is None else low),
+                    to_value=int(2**63 - 1 if high is None else high),
+                    step=0,
+                )
+            ]
         else:
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=float('-inf') if low is None else float(low),
-                to_value=float('inf') if high is None else float(high), step=0.0)]
+            descriptor.floating_point_range = [
+                FloatingPointRange(
+                    from_value=float('-inf') if low is None else float(low),
+                    to_value=float('inf') if high is None else float(high),
+                    step=0.0,
+                )
+            ]
     try:
         value = node.declare_parameter(name, default, descriptor).value
     except InvalidParameterValueException as error:
@@ -56,8 +71,9 @@ def declare(node: Node, name: str, default: Any, description: str, *,
     return value
 
 
-def declare_string_list(node: Node, name: str, default: list[str] | None, description: str, *,
-                        read_only: bool = True) -> list[str]:
+def declare_string_list(
+    node: Node, name: str, default: list[str] | None, description: str, *, read_only: bool = True
+) -> list[str]:
     """Declare a string-array parameter (an empty default still types it as a string array)."""
     descriptor = ParameterDescriptor(description=description, read_only=read_only)
     initial = Parameter.Type.STRING_ARRAY if not default else list(default)

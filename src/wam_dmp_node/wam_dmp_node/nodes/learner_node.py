@@ -8,39 +8,37 @@ An episode runs in its own thread, so the services answer while it learns. The
 learning itself is core.episode.Episode; this node adds the backend that executes
 rollouts, the episode folder (core.episode_files) and the messages.
 """
+
 from __future__ import annotations
 
 import json
 import sys
 import threading
-from functools import partial
 import traceback
+from functools import partial
 from pathlib import Path
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import ARMS, JOINT_NAMES
+from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.parameters import declare, declare_string_list
+from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN
+from wam_dmp_node.core.files.demo_sources import load_demonstrations, time_scaled
+from wam_dmp_node.core.files.episode_files import EpisodeFolder, learned_parameters, new_episode_id, resume
+from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
+from wam_dmp_node.core.learning.tasks import get_task
 from wam_dmp_node.ros.backends import BackendError, RobotBackend, SimBackend
 from wam_dmp_node.ros.conversions import parameters_to_msg
-from wam_dmp_node.core.files.demo_sources import load_demonstrations, time_scaled
-from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
-from wam_dmp_node.core.files.episode_files import (EpisodeFolder, learned_parameters, new_episode_id,
-                                             resume)
-from wam_cell_description.kinematics import JOINT_NAMES
-from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN
-from wam_dmp_node.core.learning.tasks import get_task
-from wam_cell_description.ros.node_main import run_node
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
-from wam_cell_description import driver_interface as driver
-from wam_cell_description.kinematics import ARMS
-from wam_cell_description.ros.parameters import declare, declare_string_list
 
 BACKENDS = ('kinematic', 'sim', 'robot')
 SHUTDOWN_WAIT = 10.0  # s for a running episode to stop and write its files when the node shuts down
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class _Running:
@@ -61,33 +59,83 @@ class LearnerNode(Node):
         p = partial(declare, self)
         self.output_dir = Path(p('output_dir', 'episodes', 'folder that receives one subfolder per episode'))
         self.sim_service = p('sim_service', '/sim_bridge/execute_rollouts', 'fast rollout service (sim backend)')
-        self.execute_timeout = p('execute_timeout', 60.0,
-                                 'seconds to wait for one batch (sim) before the episode fails', low=1.0, high=86400.0)
-        self.joint_state_topics = dict(zip(ARMS, declare_string_list(
-            self, 'joint_state_topics', list(driver.topics(driver.JOINT_STATES).values()),
-            'JointState topic per arm (left, right): robot backend and MCAP demonstrations')))
-        self.trajectory_topics = dict(zip(ARMS, declare_string_list(
-            self, 'trajectory_topics', list(driver.topics(driver.JOINT_TRAJECTORY).values()),
-            'JointTrajectory command topic per arm (left, right): robot backend')))
-        self.joint_names = {arm: declare_string_list(self, f'joint_names_{arm}', list(JOINT_NAMES),
-                                   f'the driver\'s names of the {arm} arm\'s joints, in order wam_j1..wam_j7')
-                            for arm in ARMS}
+        self.execute_timeout = p(
+            'execute_timeout',
+            60.0,
+            'seconds to wait for one batch (sim) before the episode fails',
+            low=1.0,
+            high=86400.0,
+        )
+        self.joint_state_topics = dict(
+            zip(
+                ARMS,
+                declare_string_list(
+                    self,
+                    'joint_state_topics',
+                    list(driver.topics(driver.JOINT_STATES).values()),
+                    'JointState topic per arm (left, right): robot backend and MCAP demonstrations',
+                ),
+            )
+        )
+        self.trajectory_topics = dict(
+            zip(
+                ARMS,
+                declare_string_list(
+                    self,
+                    'trajectory_topics',
+                    list(driver.topics(driver.JOINT_TRAJECTORY).values()),
+                    'JointTrajectory command topic per arm (left, right): robot backend',
+                ),
+            )
+        )
+        self.joint_names = {
+            arm: declare_string_list(
+                self,
+                f'joint_names_{arm}',
+                list(JOINT_NAMES),
+                f"the driver's names of the {arm} arm's joints, in order wam_j1..wam_j7",
+            )
+            for arm in ARMS
+        }
         self.demo_dt = p('demo_dt', 0.01, 'resampling period (s) of file demonstrations', low=0.001, high=1.0)
-        self.time_scaling = p('time_scaling', True, 'sim/robot backends: slow a demonstration faster than '
-                              'the arm down uniformly before the fit (false: refuse it)')
-        self.limit_margin = p('limit_margin', DEFAULT_LIMIT_MARGIN, 'time-scaled demonstrations use at most '
-                              'this fraction of the velocity and acceleration limits', low=0.01, high=1.0)
+        self.time_scaling = p(
+            'time_scaling',
+            True,
+            'sim/robot backends: slow a demonstration faster than '
+            'the arm down uniformly before the fit (false: refuse it)',
+        )
+        self.limit_margin = p(
+            'limit_margin',
+            DEFAULT_LIMIT_MARGIN,
+            'time-scaled demonstrations use at most this fraction of the velocity and acceleration limits',
+            low=0.01,
+            high=1.0,
+        )
         self.dry_run = p('dry_run', False, 'robot backend: validate and log each rollout, send nothing')
-        self.start_speed_fraction = p('start_speed_fraction', 0.2,
-                                      'robot backend: speed of the move to the start pose, fraction of limits',
-                                      low=0.01, high=1.0)
-        self.settle_time = p('settle_time', 0.3, 'robot backend: recording time after a rollout ends (s)', low=0.0, high=60.0)
-        self.state_timeout = p('state_timeout', 1.0,
-                               'robot backend: silence of joint_states (s) that ends the episode as failed',
-                               low=0.01, high=60.0)
-        self.start_tolerance = p('start_tolerance', 0.05,
-                                 'robot backend: max joint offset (rad) of the first point from the measured pose',
-                                 low=0.0, high=1.0)
+        self.start_speed_fraction = p(
+            'start_speed_fraction',
+            0.2,
+            'robot backend: speed of the move to the start pose, fraction of limits',
+            low=0.01,
+            high=1.0,
+        )
+        self.settle_time = p(
+            'settle_time', 0.3, 'robot backend: recording time after a rollout ends (s)', low=0.0, high=60.0
+        )
+        self.state_timeout = p(
+            'state_timeout',
+            1.0,
+            'robot backend: silence of joint_states (s) that ends the episode as failed',
+            low=0.01,
+            high=60.0,
+        )
+        self.start_tolerance = p(
+            'start_tolerance',
+            0.05,
+            'robot backend: max joint offset (rad) of the first point from the measured pose',
+            low=0.0,
+            high=1.0,
+        )
         self._lock = threading.Lock()
         self._running: _Running | None = None
         self._status: dict[str, EpisodeProgress] = {}
@@ -113,23 +161,27 @@ class LearnerNode(Node):
     def start_episode(self, request: StartEpisode.Request, response: StartEpisode.Response):
         with self._lock:
             if self._running is not None:
-                return self._refuse(response, f'episode {self._running.episode_id} is running; '
-                                              'cancel it or wait for its result')
+                return self._refuse(
+                    response, f'episode {self._running.episode_id} is running; cancel it or wait for its result'
+                )
             try:
                 running = self._prepare(request)
             except (ValueError, OSError, KeyError) as error:
                 return self._refuse(response, str(error))
             self._running = running
             self._last_id = running.episode_id
-            running.thread = threading.Thread(target=self._run, args=(running,), daemon=True,
-                                              name=f'episode-{running.episode_id}')
+            running.thread = threading.Thread(
+                target=self._run, args=(running,), daemon=True, name=f'episode-{running.episode_id}'
+            )
             running.thread.start()
         config = running.episode.config
         response.accepted = True
         response.episode_id = running.episode_id
-        response.message = (f'{config.task}: {config.method}, {config.num_updates} updates x '
-                            f'{config.rollouts_per_update} rollouts, backend {running.backend_name}, '
-                            f'seed {config.seed}; folder {running.folder.folder}')
+        response.message = (
+            f'{config.task}: {config.method}, {config.num_updates} updates x '
+            f'{config.rollouts_per_update} rollouts, backend {running.backend_name}, '
+            f'seed {config.seed}; folder {running.folder.folder}'
+        )
         self.get_logger().info(f'episode {running.episode_id} started: {response.message}')
         return response
 
@@ -176,10 +228,15 @@ class LearnerNode(Node):
             if not request.task:
                 raise ValueError('no task given')
             config = EpisodeConfig(
-                task=request.task, algorithm=request.algorithm or 'reps',
-                reduction=request.reduction or 'none', latent_dims=request.latent_dims,
-                num_updates=request.num_updates, rollouts_per_update=request.rollouts_per_update,
-                epsilon=request.epsilon, seed=request.seed)
+                task=request.task,
+                algorithm=request.algorithm or 'reps',
+                reduction=request.reduction or 'none',
+                latent_dims=request.latent_dims,
+                num_updates=request.num_updates,
+                rollouts_per_update=request.rollouts_per_update,
+                epsilon=request.epsilon,
+                seed=request.seed,
+            )
             config.resolve(get_task(config.task))
             demos = None
             if request.demo_file:
@@ -191,9 +248,17 @@ class LearnerNode(Node):
             episode = Episode(config, demonstrations=demos)
             episode_id = new_episode_id(config.task, config.seed)
             folder_path = self.output_dir / episode_id
-        folder = EpisodeFolder(folder_path, episode, {
-            'backend': backend, 'demo_file': request.demo_file, 'resume_from': request.resume_from,
-            'episode_id': episode_id, 'demo_time_scale': demo_time_scale})
+        folder = EpisodeFolder(
+            folder_path,
+            episode,
+            {
+                'backend': backend,
+                'demo_file': request.demo_file,
+                'resume_from': request.resume_from,
+                'episode_id': episode_id,
+                'demo_time_scale': demo_time_scale,
+            },
+        )
         running = _Running(episode_id, episode, folder, backend)
         running.demo_time_scale = demo_time_scale
         return running
@@ -204,18 +269,30 @@ class LearnerNode(Node):
         if scale.factor > 1.0:
             if not self.time_scaling:
                 raise ValueError(scale.refusal())
-            self.get_logger().info(f'demonstration time-scaled by {scale.factor:.3f} before the fit: '
-                                   f'{scale.describe()}')
+            self.get_logger().info(
+                f'demonstration time-scaled by {scale.factor:.3f} before the fit: {scale.describe()}'
+            )
         return scaled, scale.factor
 
     def _backend(self, name: str, dt: float, arms):
         if name == 'sim':
             return SimBackend(self, self.sim_service, dt, self.execute_timeout)
         if name == 'robot':
-            topics = {arm: {'joint_states': self.joint_state_topics[arm],
-                            'joint_trajectory': self.trajectory_topics[arm]} for arm in arms}
-            return RobotBackend(self, dt, topics, self.joint_names, self.dry_run, self.start_speed_fraction,
-                                self.settle_time, self.state_timeout, self.start_tolerance)
+            topics = {
+                arm: {'joint_states': self.joint_state_topics[arm], 'joint_trajectory': self.trajectory_topics[arm]}
+                for arm in arms
+            }
+            return RobotBackend(
+                self,
+                dt,
+                topics,
+                self.joint_names,
+                self.dry_run,
+                self.start_speed_fraction,
+                self.settle_time,
+                self.state_timeout,
+                self.start_tolerance,
+            )
         return None
 
     def _run(self, running: _Running) -> None:
@@ -228,8 +305,7 @@ class LearnerNode(Node):
                 if not episode.records:
                     episode.initial_reward = episode.mean_reward()
             self._publish_progress(running, None, EpisodeProgress.STATE_RUNNING, 'started')
-            episode.run(progress=lambda record: self._after_update(running, record),
-                        should_stop=running.cancel.is_set)
+            episode.run(progress=lambda record: self._after_update(running, record), should_stop=running.cancel.is_set)
             if running.cancel.is_set() and not episode.done:
                 state, message = EpisodeProgress.STATE_CANCELLED, f'cancelled after {len(episode.records)} updates'
             if backend is not None:
@@ -249,8 +325,9 @@ class LearnerNode(Node):
         running.folder.after_update()
         note = 'eta at its bound' if record.eta_at_bound else ''
         if record.eta_at_bound:
-            self.get_logger().warning(f'{running.episode_id} update {record.update}: Eta in its boundary '
-                                      f'({record.eta:.4g})')
+            self.get_logger().warning(
+                f'{running.episode_id} update {record.update}: Eta in its boundary ({record.eta:.4g})'
+            )
         self._publish_progress(running, record, EpisodeProgress.STATE_RUNNING, note)
 
     def _finish(self, running: _Running, state: str, message: str, executed) -> None:
@@ -283,8 +360,10 @@ class LearnerNode(Node):
         self._publish_progress(running, last, state, message)
         if self.context.ok():
             self.result_pub.publish(result)
-        self.get_logger().info(f'episode {running.episode_id} {state}: {message}; '
-                               f'reward {result.initial_reward:.5g} -> {result.final_reward:.5g}')
+        self.get_logger().info(
+            f'episode {running.episode_id} {state}: {message}; '
+            f'reward {result.initial_reward:.5g} -> {result.final_reward:.5g}'
+        )
 
     def _publish_progress(self, running: _Running, record: UpdateRecord | None, state: str, message: str) -> None:
         msg = EpisodeProgress()

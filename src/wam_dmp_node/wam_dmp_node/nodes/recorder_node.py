@@ -21,18 +21,16 @@ from typing import Any, Dict, List, Optional, Tuple
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
-                       QoSReliabilityPolicy)
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from std_srvs.srv import Trigger
-from wam_learning_msgs.srv import StartRecording
 
-from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
-
-from wam_dmp_node.core.files.mcap_types import canonical_type_name
-from wam_cell_description.ros.node_main import run_node
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS
+from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import declare, declare_string_list
+from wam_dmp_node.core.files.mcap_types import canonical_type_name
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+from wam_learning_msgs.srv import StartRecording
 
 DEFAULT_TOPICS = [driver.topic(arm, name) for arm in ARMS for name in (driver.JOINT_STATES, driver.POSE)]
 
@@ -75,11 +73,11 @@ def adapted_qos(publisher_qos: List[QoSProfile], depth: int) -> QoSProfile:
     reliable = all(q.reliability == QoSReliabilityPolicy.RELIABLE for q in publisher_qos)
     latched = all(q.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL for q in publisher_qos)
     return QoSProfile(
-        history=QoSHistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=QoSReliabilityPolicy.RELIABLE if reliable
-        else QoSReliabilityPolicy.BEST_EFFORT,
-        durability=QoSDurabilityPolicy.TRANSIENT_LOCAL if latched
-        else QoSDurabilityPolicy.VOLATILE)
+        history=QoSHistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=QoSReliabilityPolicy.RELIABLE if reliable else QoSReliabilityPolicy.BEST_EFFORT,
+        durability=QoSDurabilityPolicy.TRANSIENT_LOCAL if latched else QoSDurabilityPolicy.VOLATILE,
+    )
 
 
 class RecorderNode(Node):
@@ -88,22 +86,34 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__('recorder')
         p = partial(declare, self)
-        self.output_dir = Path(p('output_dir', 'recordings',
-                                 'folder of timestamped recordings (StartRecording with empty path)'))
-        self.default_topics = declare_string_list(self, 'topics', DEFAULT_TOPICS,
-                                                  'topics recorded when a request names none')
-        self.type_wait = float(p('type_wait_timeout', 5.0, 'seconds to wait for each topic to have a publisher',
-                                 low=0.0, high=600.0))
-        self.queue_depth = int(p('queue_depth', 1000, 'subscription history depth (does not affect QoS matching)',
-                                 low=1, high=100_000))
-        self.flush_period = float(p('flush_period', 0.5, 'close the chunk and flush the file at least this often (s)',
-                                    low=0.01, high=1.0))
-        self.chunk_size = int(p('chunk_size', 1024 * 1024, 'MCAP chunk size soft limit (bytes)',
-                                low=1024, high=64 * 1024 * 1024))
+        self.output_dir = Path(
+            p('output_dir', 'recordings', 'folder of timestamped recordings (StartRecording with empty path)')
+        )
+        self.default_topics = declare_string_list(
+            self, 'topics', DEFAULT_TOPICS, 'topics recorded when a request names none'
+        )
+        self.type_wait = float(
+            p('type_wait_timeout', 5.0, 'seconds to wait for each topic to have a publisher', low=0.0, high=600.0)
+        )
+        self.queue_depth = int(
+            p('queue_depth', 1000, 'subscription history depth (does not affect QoS matching)', low=1, high=100_000)
+        )
+        self.flush_period = float(
+            p('flush_period', 0.5, 'close the chunk and flush the file at least this often (s)', low=0.01, high=1.0)
+        )
+        self.chunk_size = int(
+            p('chunk_size', 1024 * 1024, 'MCAP chunk size soft limit (bytes)', low=1024, high=64 * 1024 * 1024)
+        )
         self.compression = str(p('compression', 'zstd', 'chunk compression: none, zstd or lz4'))
-        self.report_period = float(p('report_period', 5.0,
-                                     'log the message counts this often while recording (s); 0 = never',
-                                     low=0.0, high=3600.0))
+        self.report_period = float(
+            p(
+                'report_period',
+                5.0,
+                'log the message counts this often while recording (s); 0 = never',
+                low=0.0,
+                high=3600.0,
+            )
+        )
         autostart = bool(p('autostart', False, 'start recording the default topics at start-up'))
 
         self._writer: Optional[McapRecordingWriter] = None
@@ -125,8 +135,7 @@ class RecorderNode(Node):
         except ValueError as err:
             self.get_logger().error(f'autostart failed: {err}')
 
-    def _on_start(self, request: StartRecording.Request,
-                  response: StartRecording.Response) -> StartRecording.Response:
+    def _on_start(self, request: StartRecording.Request, response: StartRecording.Response) -> StartRecording.Response:
         try:
             path = self.start_recording(request.path, list(request.topics))
         except ValueError as err:
@@ -140,8 +149,7 @@ class RecorderNode(Node):
             response.message = f'recording {len(self._recording_subscriptions)} topics to {path}'
         return response
 
-    def _on_stop(self, request: Trigger.Request, response: Trigger.Response
-                 ) -> Trigger.Response:
+    def _on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         try:
             response.message = self.stop_recording()
             response.success = True
@@ -176,15 +184,13 @@ class RecorderNode(Node):
                 if infos:
                     types = {i.topic_type for i in infos}
                     if len(types) > 1:
-                        raise ValueError(f'{topic} has publishers of several types: '
-                                         f'{sorted(types)}')
+                        raise ValueError(f'{topic} has publishers of several types: {sorted(types)}')
                     found[topic] = (types.pop(), infos)
             missing = [t for t in topics if t not in found]
             if not missing:
                 return found
             if time.monotonic() >= deadline:
-                raise ValueError(f'no publisher on {", ".join(missing)} after '
-                                 f'{self.type_wait:g} s')
+                raise ValueError(f'no publisher on {", ".join(missing)} after {self.type_wait:g} s')
             time.sleep(0.05)
 
     def start_recording(self, requested_path: str, topics: List[str]) -> Path:
@@ -208,9 +214,9 @@ class RecorderNode(Node):
         found = self._wait_for_types(names)
         classes = {t: message_class(type_name) for t, (type_name, _) in found.items()}
 
-        writer = McapRecordingWriter(path, compression=self.compression,
-                                     chunk_size=self.chunk_size,
-                                     flush_period=self.flush_period)
+        writer = McapRecordingWriter(
+            path, compression=self.compression, chunk_size=self.chunk_size, flush_period=self.flush_period
+        )
         try:
             self._use_clock = self.get_clock().ros_time_is_active
             subscriptions = []
@@ -218,12 +224,14 @@ class RecorderNode(Node):
                 type_name, infos = found[topic]
                 type_hash = str(infos[0].topic_type_hash)
                 channel = writer.add_topic(
-                    topic, type_name, [qos_to_dict(i.qos_profile) for i in infos],
-                    type_hash=None if type_hash == 'INVALID' else type_hash)
+                    topic,
+                    type_name,
+                    [qos_to_dict(i.qos_profile) for i in infos],
+                    type_hash=None if type_hash == 'INVALID' else type_hash,
+                )
                 qos = adapted_qos([i.qos_profile for i in infos], self.queue_depth)
                 callback, attach = self._make_callback(writer, channel)
-                subscriptions.append(self.create_subscription(
-                    classes[topic], topic, callback, qos, raw=True))
+                subscriptions.append(self.create_subscription(classes[topic], topic, callback, qos, raw=True))
                 attach(subscriptions[-1])
         except Exception:
             writer.close()
@@ -266,6 +274,7 @@ class RecorderNode(Node):
                     write(*taken)
             except ValueError:
                 pass  # a message racing with stop after the file was closed
+
         return on_message, subscription.append
 
     def _flush(self) -> None:
@@ -275,8 +284,7 @@ class RecorderNode(Node):
     def _report(self) -> None:
         if self._writer is not None:
             counts = ', '.join(f'{t} {n}' for t, n in self._writer.topic_counts.items())
-            self.get_logger().info(f'{self._writer.path}: {self._writer.message_count} '
-                                   f'messages ({counts})')
+            self.get_logger().info(f'{self._writer.path}: {self._writer.message_count} messages ({counts})')
 
     def stop_recording(self) -> str:
         """Unsubscribe and finish the file; return a message naming it and the count."""

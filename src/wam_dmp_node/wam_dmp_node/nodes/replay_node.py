@@ -16,8 +16,8 @@ from __future__ import annotations
 import gc
 import sys
 import threading
-from functools import partial
 import time
+from functools import partial
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -28,17 +28,15 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from wam_cell_description.kinematics import VELOCITY_LIMITS
-from wam_cell_description.trajectory_validation import (DEFAULT_LIMIT_MARGIN, measured_start, slowest,
-                                                     time_scale_needed)
-from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
-from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import ARMS, VELOCITY_LIMITS
 from wam_cell_description.ros.conversions import joint_state_arrays, trajectory_duration, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import declare, declare_string_list
-from wam_cell_description.kinematics import ARMS
+from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, measured_start, slowest, time_scale_needed
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 from wam_dmp_node.nodes.recorder_node import message_class
-from wam_cell_description import driver_interface as driver
 
 MODES = ('topics', 'trajectory')
 ACK_TIMEOUT = 5.0  # s: the wait for reliable subscribers to acknowledge the last messages
@@ -80,27 +78,54 @@ class ReplayNode(Node):
         self.rate = float(p('rate', 1.0, 'playback speed factor (2.0 = twice as fast)', low=0.01, high=100.0))
         self.loop = bool(p('loop', False, 'start again at the end instead of exiting'))
         remap = declare_string_list(self, 'remap', None, "output topic remaps, 'from:=to'")
-        self.start_offset = float(p('start_offset', 0.0, 'skip this many seconds at the start of the recording',
-                                    low=0.0))
+        self.start_offset = float(
+            p('start_offset', 0.0, 'skip this many seconds at the start of the recording', low=0.0)
+        )
         self.mode = str(p('mode', 'topics', 'topics: republish the recording; trajectory: command the arms'))
         topics = declare_string_list(self, 'topics', None, 'recorded topics to replay (empty = all)')
-        self.wait_for_subscribers = float(p('wait_for_subscribers', 2.0,
-                                            'seconds to wait for a subscriber on each output topic',
-                                            low=0.0, high=600.0))
-        self.delay = float(p('delay', 1.0, 'pause after the subscribers appear, before playing (s); lets the '
-                                           'subscribers finish matching so the first messages are not lost',
-                             low=0.0, high=600.0))
+        self.wait_for_subscribers = float(
+            p('wait_for_subscribers', 2.0, 'seconds to wait for a subscriber on each output topic', low=0.0, high=600.0)
+        )
+        self.delay = float(
+            p(
+                'delay',
+                1.0,
+                'pause after the subscribers appear, before playing (s); lets the '
+                'subscribers finish matching so the first messages are not lost',
+                low=0.0,
+                high=600.0,
+            )
+        )
         self.queue_depth = int(p('queue_depth', 100, 'publisher history depth', low=1, high=100_000))
         self.arms = declare_string_list(self, 'arms', list(ARMS), 'arms commanded in trajectory mode')
-        self.trajectory_dt = float(p('trajectory_dt', 0.02, 'spacing of the trajectory points (s)',
-                                     low=0.002, high=1.0))
-        self.start_move_duration = float(p('start_move_duration', 3.0,
-                                           'time to move from the measured pose to the demonstration start (s)',
-                                           low=0.0, high=600.0))
-        self.time_scaling = bool(p('time_scaling', True, 'trajectory mode: slow a demonstration faster than the '
-                                                         'arm down uniformly (false: refuse it)'))
-        self.limit_margin = float(p('limit_margin', DEFAULT_LIMIT_MARGIN, 'time-scaled motions use at most this '
-                                    'fraction of the velocity and acceleration limits', low=0.01, high=1.0))
+        self.trajectory_dt = float(
+            p('trajectory_dt', 0.02, 'spacing of the trajectory points (s)', low=0.002, high=1.0)
+        )
+        self.start_move_duration = float(
+            p(
+                'start_move_duration',
+                3.0,
+                'time to move from the measured pose to the demonstration start (s)',
+                low=0.0,
+                high=600.0,
+            )
+        )
+        self.time_scaling = bool(
+            p(
+                'time_scaling',
+                True,
+                'trajectory mode: slow a demonstration faster than the arm down uniformly (false: refuse it)',
+            )
+        )
+        self.limit_margin = float(
+            p(
+                'limit_margin',
+                DEFAULT_LIMIT_MARGIN,
+                'time-scaled motions use at most this fraction of the velocity and acceleration limits',
+                low=0.01,
+                high=1.0,
+            )
+        )
 
         if not self.file:
             raise ValueError("parameter 'file' is required")
@@ -194,12 +219,11 @@ class ReplayNode(Node):
             profiles = channel.qos_profiles
             qos = QoSProfile(depth=self.queue_depth)
             if profiles:
-                qos.reliability = QoSReliabilityPolicy.get_from_short_key(
-                    profiles[0]['reliability'])
-                qos.durability = QoSDurabilityPolicy.get_from_short_key(
-                    profiles[0]['durability'])
+                qos.reliability = QoSReliabilityPolicy.get_from_short_key(profiles[0]['reliability'])
+                qos.durability = QoSDurabilityPolicy.get_from_short_key(profiles[0]['durability'])
             self._topic_publishers[topic] = self.create_publisher(
-                message_class(channel.type_name), self._out(topic), qos)
+                message_class(channel.type_name), self._out(topic), qos
+            )
         index = {t: i for i, t in enumerate(self.topics)}
         self._pub_list = [self._topic_publishers[t] for t in self.topics]
         for m in messages:
@@ -207,8 +231,7 @@ class ReplayNode(Node):
                 self._play_schedule.append(((m.log_time - first) * 1e-9, index[m.topic], m.data))
         if not self._play_schedule:
             raise ValueError(f'start_offset {self.start_offset} s is past the recording end')
-        self.get_logger().info(f'replaying {len(self._play_schedule)} messages of {self.file} at '
-                               f'rate {self.rate:g}')
+        self.get_logger().info(f'replaying {len(self._play_schedule)} messages of {self.file} at rate {self.rate:g}')
 
     def _play_topics(self) -> None:
         self._await_subscribers(self._pub_list)
@@ -228,8 +251,7 @@ class ReplayNode(Node):
         """Before exiting, give reliable subscribers a bounded time to acknowledge the last messages."""
         for pub in publishers:
             if not pub.wait_for_all_acked(RclpyDuration(seconds=ACK_TIMEOUT)):
-                self.get_logger().warning(f'{pub.topic_name}: not every message acknowledged within '
-                                          f'{ACK_TIMEOUT:g} s')
+                self.get_logger().warning(f'{pub.topic_name}: not every message acknowledged within {ACK_TIMEOUT:g} s')
 
     # ------------------------------------------------------------------ trajectory mode
     def _prepare_trajectories(self) -> None:
@@ -249,23 +271,26 @@ class ReplayNode(Node):
             idx = subsample_indices(t, self.trajectory_dt * self.rate)
             self._demos[arm] = (t[idx] / self.rate, q[idx], qd[idx] * self.rate, names)
             self._command_publishers[arm] = self.create_publisher(
-                JointTrajectory, self._out(driver.topic(arm, driver.JOINT_TRAJECTORY)), 10)
+                JointTrajectory, self._out(driver.topic(arm, driver.JOINT_TRAJECTORY)), 10
+            )
             self._measured[arm] = None
             self.create_subscription(JointState, topic, self._state_callback(arm, names), 10)
         self._scale_to_limits()
 
     def _scale_to_limits(self) -> None:
         """Demonstrations are time-scaled, rollouts are not: one factor for every arm, so they stay in step."""
-        scale = slowest([time_scale_needed(t, q, qd, self.limit_margin, names)
-                         for t, q, qd, names in self._demos.values()])
+        scale = slowest(
+            [time_scale_needed(t, q, qd, self.limit_margin, names) for t, q, qd, names in self._demos.values()]
+        )
         if scale.factor <= 1.0:
             return
         if not self.time_scaling:
             raise ValueError(scale.refusal())
         for arm, (t, q, qd, names) in self._demos.items():
             self._demos[arm] = (t * scale.factor, q, qd / scale.factor, names)
-        self.get_logger().info(f'demonstration time-scaled by {scale.factor:.3f} to stay within the '
-                               f'limits: {scale.describe()}')
+        self.get_logger().info(
+            f'demonstration time-scaled by {scale.factor:.3f} to stay within the limits: {scale.describe()}'
+        )
 
     def _state_callback(self, arm: str, names: List[str]):
         def on_state(msg: JointState) -> None:
@@ -274,6 +299,7 @@ class ReplayNode(Node):
                     self._measured[arm] = joint_state_arrays(msg, names)[0]
                 except ValueError:
                     return
+
         return on_state
 
     def trajectory_for(self, arm: str, measured: Optional[np.ndarray]) -> JointTrajectory:
@@ -293,20 +319,23 @@ class ReplayNode(Node):
         self._await_subscribers(list(self._command_publishers.values()))
         while not self._stop.is_set():
             deadline = time.monotonic() + self.wait_for_subscribers
-            while (any(v is None for v in self._measured.values())
-                   and time.monotonic() < deadline and not self._stop.is_set()):
+            while (
+                any(v is None for v in self._measured.values())
+                and time.monotonic() < deadline
+                and not self._stop.is_set()
+            ):
                 time.sleep(0.02)
             longest = 0.0
             for arm, pub in self._command_publishers.items():
                 measured = self._measured[arm]
                 if measured is None:
-                    self.get_logger().warning(f'no {arm} joint state; sending the demonstration '
-                                              'without a move to start')
+                    self.get_logger().warning(
+                        f'no {arm} joint state; sending the demonstration without a move to start'
+                    )
                 msg = self.trajectory_for(arm, measured)
                 longest = max(longest, trajectory_duration(msg))
                 pub.publish(msg)
-            self.get_logger().info(f'sent the demonstration to {", ".join(self._command_publishers)} '
-                                   f'({longest:.2f} s)')
+            self.get_logger().info(f'sent the demonstration to {", ".join(self._command_publishers)} ({longest:.2f} s)')
             if not self._wait_clock(longest + 0.5) or not self.loop:
                 return
             for arm in self._measured:
@@ -314,8 +343,7 @@ class ReplayNode(Node):
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    return run_node(ReplayNode, args, make_executor=SingleThreadedExecutor,
-                    finished=lambda node: node.done.is_set())
+    return run_node(ReplayNode, args, make_executor=SingleThreadedExecutor, finished=lambda node: node.done.is_set())
 
 
 if __name__ == '__main__':

@@ -6,6 +6,7 @@ topics in real time and records their joint states, exactly as on the real WAMs.
 Both are called from the learner's episode thread, never from an executor callback,
 so they may block on futures that the node's executor completes.
 """
+
 from __future__ import annotations
 
 import threading
@@ -20,12 +21,17 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from wam_dmp_node.core.learning.dmp import Rollouts
 from wam_cell_description.kinematics import JOINT_NAMES, VELOCITY_LIMITS
-from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
 from wam_cell_description.motion import sampled_min_jerk_move
-from wam_cell_description.ros.conversions import (joint_state_arrays, sampled_trajectory_msg, stamp_seconds,
-                                                  trajectory_arrays, trajectory_duration)
+from wam_cell_description.ros.conversions import (
+    joint_state_arrays,
+    sampled_trajectory_msg,
+    stamp_seconds,
+    trajectory_arrays,
+    trajectory_duration,
+)
+from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
+from wam_dmp_node.core.learning.dmp import Rollouts
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
 
@@ -85,8 +91,12 @@ class SimBackend:
         if not self.client.wait_for_service(timeout_sec=min(self.timeout, 5.0)):
             raise BackendError(f'{self.service} is not available')
         request = ExecuteRollouts.Request(rollouts=_rollout_msgs(trajectories, self.dt), sample_dt=self.dt)
-        response = _wait(self.client.call_async(request), self.timeout, self.client.service_is_ready,
-                         f'{self.service} ({len(request.rollouts)} rollouts)')
+        response = _wait(
+            self.client.call_async(request),
+            self.timeout,
+            self.client.service_is_ready,
+            f'{self.service} ({len(request.rollouts)} rollouts)',
+        )
         if not response.success:
             raise BackendError(f'{self.service} refused the batch: {response.message}')
         out = {}
@@ -125,9 +135,18 @@ class RobotBackend:
     not sent, and the plan stands in for the measurement.
     """
 
-    def __init__(self, node: Node, dt: float, topics: Mapping[str, Mapping[str, str]],
-                 joint_names: Mapping[str, Sequence[str]], dry_run: bool, start_speed_fraction: float,
-                 settle_time: float, state_timeout: float, start_tolerance: float) -> None:
+    def __init__(
+        self,
+        node: Node,
+        dt: float,
+        topics: Mapping[str, Mapping[str, str]],
+        joint_names: Mapping[str, Sequence[str]],
+        dry_run: bool,
+        start_speed_fraction: float,
+        settle_time: float,
+        state_timeout: float,
+        start_tolerance: float,
+    ) -> None:
         self.node, self.dt, self.dry_run = node, dt, dry_run
         # The driver's names of each arm's joints, in Barrett order wam_j1..wam_j7.
         self.joint_names = {arm: list(joint_names[arm]) for arm in topics}
@@ -141,12 +160,18 @@ class RobotBackend:
         # drivers differ; a late sample is useless to the recording anyway.
         state_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         self._subscriptions = [
-            node.create_subscription(JointState, names['joint_states'],
-                                     lambda msg, arm=arm: self._on_state(arm, msg), state_qos,
-                                     callback_group=group)
-            for arm, names in topics.items()]
-        self._publishers = {arm: node.create_publisher(JointTrajectory, names['joint_trajectory'], 10)
-                            for arm, names in topics.items()}
+            node.create_subscription(
+                JointState,
+                names['joint_states'],
+                lambda msg, arm=arm: self._on_state(arm, msg),
+                state_qos,
+                callback_group=group,
+            )
+            for arm, names in topics.items()
+        ]
+        self._publishers = {
+            arm: node.create_publisher(JointTrajectory, names['joint_trajectory'], 10) for arm, names in topics.items()
+        }
 
     def close(self) -> None:
         for subscription in self._subscriptions:
@@ -192,8 +217,16 @@ class RobotBackend:
     def _validate(self, arm: str, msg: JointTrajectory, measured: np.ndarray | None) -> None:
         """docs/design.md §11 checks of one command; raises TrajectoryRejected with the reason."""
         t, q, qd, qdd = trajectory_arrays(msg)
-        validate_trajectory(msg.joint_names, t, q, qd, qdd, measured, expected_names=self.joint_names[arm],
-                            start_tolerance=self.start_tolerance)
+        validate_trajectory(
+            msg.joint_names,
+            t,
+            q,
+            qd,
+            qdd,
+            measured,
+            expected_names=self.joint_names[arm],
+            start_tolerance=self.start_tolerance,
+        )
 
     def _move_to_start(self, starts: Mapping[str, np.ndarray]) -> None:
         """A slow straight joint-space move from the measured pose to each arm's start pose."""
@@ -248,8 +281,10 @@ class RobotBackend:
             if covered:
                 break
             if time.monotonic() > wall_bound:
-                raise BackendError(f'the drivers\' stamps did not cover the {duration + self.settle_time:.2f} s '
-                                   'rollout (is their clock the node\'s? use_sim_time in the sim)')
+                raise BackendError(
+                    f"the drivers' stamps did not cover the {duration + self.settle_time:.2f} s "
+                    "rollout (is their clock the node's? use_sim_time in the sim)"
+                )
         with self._lock:
             recording, self._recording = self._recording, None
         for rec in recording.values():
@@ -265,8 +300,10 @@ class RobotBackend:
         grid = self.dt * np.arange(nt)
         out = {arm: (np.empty((k, nt, 7)), np.empty((k, nt, 7))) for arm in trajectories}
         for i in range(k):
-            commands = {arm: sampled_trajectory_msg(self.joint_names[arm], self.dt, r.positions[i], r.velocities[i])
-                        for arm, r in trajectories.items()}
+            commands = {
+                arm: sampled_trajectory_msg(self.joint_names[arm], self.dt, r.positions[i], r.velocities[i])
+                for arm, r in trajectories.items()
+            }
             try:
                 for arm, msg in commands.items():
                     self._validate(arm, msg, None)

@@ -3,12 +3,13 @@
 The driver-interface messages (JointState, JointTrajectory, Path) convert in
 wam_cell_description.ros.conversions.
 """
+
 from __future__ import annotations
 
 import numpy as np
 from trajectory_msgs.msg import JointTrajectory
-from wam_cell_description.ros.conversions import sampled_trajectory_msg, trajectory_arrays
 
+from wam_cell_description.ros.conversions import sampled_trajectory_msg, trajectory_arrays
 from wam_dmp_node.core.learning.demonstration import Demonstration, from_positions
 from wam_dmp_node.core.learning.dmp import DmpConfig, Rollouts
 from wam_dmp_node.core.learning.parameters import DmpParameterSet
@@ -17,22 +18,35 @@ from wam_learning_msgs.msg import DmpParameters
 
 def parameters_from_msg(msg: DmpParameters) -> DmpParameterSet:
     """DmpParameters -> DmpParameterSet; ValueError names what is wrong."""
-    config = DmpConfig(num_basis=int(msg.num_basis), alpha_z=float(msg.alpha_z),
-                       beta_z=float(msg.beta_z), alpha_x=float(msg.alpha_x),
-                       amplitude_scaling=bool(msg.amplitude_scaling))
+    config = DmpConfig(
+        num_basis=int(msg.num_basis),
+        alpha_z=float(msg.alpha_z),
+        beta_z=float(msg.beta_z),
+        alpha_x=float(msg.alpha_x),
+        amplitude_scaling=bool(msg.amplitude_scaling),
+    )
     d = len(msg.joint_names)
     coordination = None
     if msg.latent_dims:
         values = np.asarray(msg.coordination_matrix, dtype=float)
         if values.size != d * msg.latent_dims:
-            raise ValueError(f'coordination_matrix has {values.size} values, expected '
-                             f'{d} joints x {msg.latent_dims} latent dims')
+            raise ValueError(
+                f'coordination_matrix has {values.size} values, expected {d} joints x {msg.latent_dims} latent dims'
+            )
         coordination = values.reshape(d, msg.latent_dims)
     elif len(msg.coordination_matrix):
         raise ValueError('coordination_matrix given but latent_dims is 0')
-    return DmpParameterSet(joint_names=tuple(msg.joint_names), config=config, weights=msg.weights,
-                           start=msg.start, start_velocity=msg.start_velocity, goal=msg.goal,
-                           duration=msg.duration, dt=msg.dt, coordination=coordination)
+    return DmpParameterSet(
+        joint_names=tuple(msg.joint_names),
+        config=config,
+        weights=msg.weights,
+        start=msg.start,
+        start_velocity=msg.start_velocity,
+        goal=msg.goal,
+        duration=msg.duration,
+        dt=msg.dt,
+        coordination=coordination,
+    )
 
 
 def parameters_to_msg(params: DmpParameterSet) -> DmpParameters:
@@ -58,8 +72,9 @@ def parameters_to_msg(params: DmpParameterSet) -> DmpParameters:
 
 def rollout_to_msg(joint_names, dt: float, rollouts: Rollouts, index: int = 0) -> JointTrajectory:
     """One rollout of a batch as a JointTrajectory sampled every dt."""
-    return sampled_trajectory_msg(joint_names, dt, rollouts.positions[index], rollouts.velocities[index],
-                                  rollouts.accelerations[index])
+    return sampled_trajectory_msg(
+        joint_names, dt, rollouts.positions[index], rollouts.velocities[index], rollouts.accelerations[index]
+    )
 
 
 def demonstration_from_trajectory(msg: JointTrajectory) -> Demonstration:

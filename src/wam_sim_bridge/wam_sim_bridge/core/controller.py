@@ -17,8 +17,8 @@ from typing import Callable
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
-from wam_cell_description.trajectory_validation import ValidTrajectory
 
+from wam_cell_description.trajectory_validation import ValidTrajectory
 from wam_cell_description.urdf import EFFORT_LIMITS, FEEDBACK_LIMITS
 
 # libbarrett wam7w.conf joint PID gains (the integral term is left out: the
@@ -35,7 +35,7 @@ DynamicsFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 def _quintic(t: np.ndarray, p: np.ndarray, v: np.ndarray, a: np.ndarray, s: np.ndarray):
     """Piecewise quintic Hermite through (p, v, a) at knots t, evaluated at s (clipped to [t0, tN])."""
-    i = np.clip(np.searchsorted(t, s, side="right") - 1, 0, len(t) - 2)
+    i = np.clip(np.searchsorted(t, s, side='right') - 1, 0, len(t) - 2)
     h = (t[i + 1] - t[i])[:, None]
     u = ((s - t[i])[:, None]) / h
     p0, p1, v0, v1, a0, a1 = p[i], p[i + 1], v[i] * h, v[i + 1] * h, a[i] * h**2, a[i + 1] * h**2
@@ -66,8 +66,10 @@ def interpolate(traj: ValidTrajectory, sample_times: np.ndarray) -> tuple[np.nda
     if traj.velocities is not None and traj.accelerations is not None:
         q, qd, qdd = _quintic(t, p, traj.velocities, traj.accelerations, inside)
     else:
-        spline = CubicHermiteSpline(t, p, traj.velocities, axis=0) if traj.velocities is not None else CubicSpline(
-            t, p, axis=0, bc_type="clamped"
+        spline = (
+            CubicHermiteSpline(t, p, traj.velocities, axis=0)
+            if traj.velocities is not None
+            else CubicSpline(t, p, axis=0, bc_type='clamped')
         )
         q, qd, qdd = spline(inside), spline(inside, 1), spline(inside, 2)
     after = s > t[-1]
@@ -140,7 +142,7 @@ class ArmController:
     Commands and :meth:`torque` come from the one physics loop (physics_process.py), between ticks.
     """
 
-    HOLD, TRACK, FREE = "hold", "track", "free"
+    HOLD, TRACK, FREE = 'hold', 'track', 'free'
 
     def __init__(self, gravity: Callable[[np.ndarray], np.ndarray], q0: np.ndarray):
         self._gravity = gravity

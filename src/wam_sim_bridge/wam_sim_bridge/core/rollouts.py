@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
-from wam_cell_description.trajectory_validation import TrajectoryRejected, ValidTrajectory, validate_trajectory
 
-from .controller import build_reference
+from wam_cell_description.trajectory_validation import TrajectoryRejected, ValidTrajectory, validate_trajectory
 from wam_cell_description.urdf import EFFORT_LIMITS, FEEDBACK_LIMITS
-from .controller import KD, KP
+
+from .controller import KD, KP, build_reference
 from .world import ARMS, CellWorld, default_start
 
 
@@ -38,11 +38,11 @@ class RolloutResult:
     """Measured samples of one rollout; ``valid`` False means it was rejected (``message``)."""
 
     valid: bool
-    message: str = ""
+    message: str = ''
     times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     positions: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (M, 7)
     velocities: dict[str, np.ndarray] = field(default_factory=dict)
-    tracking_rms: float = float("nan")
+    tracking_rms: float = float('nan')
 
 
 class RolloutEngine:
@@ -64,16 +64,16 @@ class RolloutEngine:
     ) -> list[RolloutResult]:
         """Run each rollout (arm -> command or None) and sample it every ``sample_dt`` (0: at the command's times)."""
         if not np.isfinite(sample_dt) or sample_dt < 0:
-            raise ValueError(f"sample_dt must be finite and >= 0, got {sample_dt}")
+            raise ValueError(f'sample_dt must be finite and >= 0, got {sample_dt}')
         if 0 < sample_dt < self.dt:
-            raise ValueError(f"sample_dt {sample_dt} is shorter than the control period {self.dt}")
+            raise ValueError(f'sample_dt {sample_dt} is shorter than the control period {self.dt}')
         return [self._run_one(r, sample_dt, hold_positions or {}) for r in rollouts]
 
     def _run_one(self, rollout: Mapping[str, ArmCommand | None], sample_dt: float, hold: Mapping[str, np.ndarray]):
         w = self.world
         unknown = [a for a in rollout if a not in w.arms]
         if unknown:
-            return RolloutResult(False, f"unknown arms {unknown}")
+            return RolloutResult(False, f'unknown arms {unknown}')
         trajs: dict[int, ValidTrajectory] = {}
         try:
             for arm, cmd in rollout.items():
@@ -82,9 +82,9 @@ class RolloutEngine:
                         cmd.joint_names, cmd.times, cmd.positions, cmd.velocities, cmd.accelerations, None
                     )
         except TrajectoryRejected as exc:
-            return RolloutResult(False, f"{arm}: {exc}")
+            return RolloutResult(False, f'{arm}: {exc}')
         if not trajs:
-            return RolloutResult(False, "no arm has a trajectory")
+            return RolloutResult(False, 'no arm has a trajectory')
         n_arms = len(w.arms)
         q0 = np.empty((n_arms, 7))
         for b, arm in enumerate(w.arms):
@@ -106,9 +106,7 @@ class RolloutEngine:
                     None if traj.velocities is None else np.vstack([traj.velocities, np.zeros(7)]),
                     None if traj.accelerations is None else np.vstack([traj.accelerations, np.zeros(7)]),
                 )
-            ref = build_reference(
-                traj, q0[b], self.dt, lambda q, qd, qdd, b=b: w.inverse_dynamics(b, q, qd, qdd)
-            )
+            ref = build_reference(traj, q0[b], self.dt, lambda q, qd, qdd, b=b: w.inverse_dynamics(b, q, qd, qdd))
             Q[:, b], QD[:, b], FF[:, b] = ref.q[:n], ref.qd[:n], ref.ff[:n]
         logq = np.empty_like(Q)
         logv = np.empty_like(Q)
@@ -128,7 +126,7 @@ class RolloutEngine:
         else:
             times = trajs[cmd_idx[0]].times
         ticks = np.arange(n) * self.dt
-        res = RolloutResult(True, "", times, tracking_rms=rms)
+        res = RolloutResult(True, '', times, tracking_rms=rms)
         for b, arm in enumerate(w.arms):
             res.positions[arm] = _resample(ticks, logq[:, b], times)
             res.velocities[arm] = _resample(ticks, logv[:, b], times)
@@ -137,7 +135,7 @@ class RolloutEngine:
 
 def _resample(ticks: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.ndarray:
     """Linear interpolation of (n, 7) tick samples at ``times``."""
-    idx = np.clip(np.searchsorted(ticks, times, side="right") - 1, 0, len(ticks) - 1)
+    idx = np.clip(np.searchsorted(ticks, times, side='right') - 1, 0, len(ticks) - 1)
     nxt = np.minimum(idx + 1, len(ticks) - 1)
     span = np.where(nxt > idx, ticks[nxt] - ticks[idx], 1.0)
     frac = np.clip((times - ticks[idx]) / span, 0.0, 1.0)[:, None]
@@ -155,9 +153,9 @@ def _worker_main(conn, world_kwargs: dict) -> None:
                 break
             rollouts, sample_dt, hold = msg
             try:
-                conn.send(("ok", engine.run(rollouts, sample_dt, hold)))
+                conn.send(('ok', engine.run(rollouts, sample_dt, hold)))
             except Exception as exc:  # reported to the caller, the worker keeps serving
-                conn.send(("error", f"{type(exc).__name__}: {exc}"))
+                conn.send(('error', f'{type(exc).__name__}: {exc}'))
     except (EOFError, KeyboardInterrupt):
         pass
     finally:
@@ -169,7 +167,7 @@ class RolloutWorker:
 
     def __init__(self, **world_kwargs) -> None:
         self._kwargs = world_kwargs
-        self._ctx = mp.get_context("spawn")
+        self._ctx = mp.get_context('spawn')
         self._proc = None
         self._conn = None
         # Started now, not by the first batch: its start-up (imports, a physics world) takes
@@ -191,12 +189,12 @@ class RolloutWorker:
             self._conn.send((list(rollouts), float(sample_dt), dict(hold_positions or {})))
             if not self._conn.poll(timeout):
                 self.close()
-                raise RuntimeError(f"rollout worker gave no answer within {timeout} s")
+                raise RuntimeError(f'rollout worker gave no answer within {timeout} s')
             status, payload = self._conn.recv()
         except (EOFError, OSError, BrokenPipeError) as exc:
             self.close()
-            raise RuntimeError(f"rollout worker died: {exc}") from exc
-        if status != "ok":
+            raise RuntimeError(f'rollout worker died: {exc}') from exc
+        if status != 'ok':
             raise ValueError(payload)
         return payload
 
@@ -216,4 +214,4 @@ class RolloutWorker:
         self._proc = None
 
 
-__all__ = ["ARMS", "ArmCommand", "RolloutEngine", "RolloutResult", "RolloutWorker"]
+__all__ = ['ARMS', 'ArmCommand', 'RolloutEngine', 'RolloutResult', 'RolloutWorker']

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from wam_cell_description import kinematics as kin
 from wam_cell_description.geometry import reflect
 from wam_cell_description.motion import min_jerk
@@ -28,10 +29,10 @@ class MirrorPath:
 
     def __post_init__(self) -> None:
         if not (self.duration > 0 and np.isfinite(self.duration)):
-            raise ValueError("duration must be positive")
+            raise ValueError('duration must be positive')
         for v in (self.left_start, self.left_end):
             if np.shape(v) != (3,) or not np.all(np.isfinite(v)):
-                raise ValueError("path end points must be finite 3-vectors")
+                raise ValueError('path end points must be finite 3-vectors')
 
     def _phase(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Minimum-jerk phase u(t) in [0, 1] and du/dt."""
@@ -56,11 +57,14 @@ class MirrorPath:
 
 
 def start_configurations(path: MirrorPath, q_seed: np.ndarray) -> np.ndarray:
-    """Joint poses (2, 7) with both flanges at the path start: left by IK, right by the joint mirror (docs/design.md §3.2)."""
+    """Joint poses (2, 7) with both flanges at the path start.
+
+    Left by IK, right by the joint mirror (docs/design.md §3.2).
+    """
     ik = kin.inverse_kinematics(path.left_start, q_seed, q_rest=q_seed)
     if not ik.success:
-        raise ValueError(f"path start {path.left_start} is out of reach (IK error {ik.error:.3g} m)")
+        raise ValueError(f'path start {path.left_start} is out of reach (IK error {ik.error:.3g} m)')
     q_right = kin.mirror_joint_map(ik.q, path.cell)
     if not kin.within_limits(q_right):
-        raise ValueError("the mirrored start pose of the right arm violates its joint limits")
+        raise ValueError('the mirrored start pose of the right arm violates its joint limits')
     return np.stack([ik.q, q_right])

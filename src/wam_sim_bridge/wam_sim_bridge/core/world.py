@@ -15,10 +15,10 @@ from typing import Sequence
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
-from wam_cell_description import kinematics as kin
 
-from wam_cell_description.urdf import BASE_HEIGHT, write_wam_urdf
+from wam_cell_description import kinematics as kin
 from wam_cell_description.kinematics import ARMS
+from wam_cell_description.urdf import BASE_HEIGHT, write_wam_urdf
 
 FLANGE_LINK = 7  # PyBullet link index of wam_flange (links 0..6 are wam_link1..7)
 
@@ -29,8 +29,8 @@ def wam_urdf_path() -> str:
     """Path of the generated WAM URDF (written once per process to a temporary folder)."""
     global _URDF_PATH
     if _URDF_PATH is None or not os.path.exists(_URDF_PATH):
-        folder = tempfile.mkdtemp(prefix="wam_urdf_")
-        _URDF_PATH = write_wam_urdf(os.path.join(folder, "wam.urdf"))
+        folder = tempfile.mkdtemp(prefix='wam_urdf_')
+        _URDF_PATH = write_wam_urdf(os.path.join(folder, 'wam.urdf'))
     return _URDF_PATH
 
 
@@ -55,9 +55,9 @@ class CellWorld:
         solver_iterations: int = 50,
     ) -> None:
         if not (time_step > 0 and np.isfinite(time_step)) or int(substeps) < 1:
-            raise ValueError("time_step must be positive and substeps >= 1")
+            raise ValueError('time_step must be positive and substeps >= 1')
         if not arms or any(a not in ARMS for a in arms) or len(set(arms)) != len(arms):
-            raise ValueError(f"arms must be distinct names out of {ARMS}, got {list(arms)}")
+            raise ValueError(f'arms must be distinct names out of {ARMS}, got {list(arms)}')
         self.cell = cell or kin.Cell()
         self.arms = tuple(arms)
         self.time_step = float(time_step)
@@ -99,14 +99,14 @@ class CellWorld:
         try:
             return self.arms.index(arm)
         except ValueError:
-            raise ValueError(f"unknown arm {arm!r}; this world has {list(self.arms)}") from None
+            raise ValueError(f'unknown arm {arm!r}; this world has {list(self.arms)}') from None
 
     def reset(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
         """Set every arm's joint state, shape (n_arms, 7), without simulating."""
         q = np.asarray(q, dtype=float)
         qd = np.zeros_like(q) if qd is None else np.asarray(qd, dtype=float)
         if q.shape != (len(self.arms), 7) or qd.shape != q.shape:
-            raise ValueError(f"reset needs ({len(self.arms)}, 7) arrays, got {q.shape} and {qd.shape}")
+            raise ValueError(f'reset needs ({len(self.arms)}, 7) arrays, got {q.shape} and {qd.shape}')
         for b, body in enumerate(self.bodies):
             for j in range(7):
                 self.client.resetJointState(body, j, q[b, j], qd[b, j])

@@ -3,6 +3,7 @@
 Both become one Demonstration per arm on a common uniform grid, positions in
 Barrett joint order; missing derivatives come from splines (docs/design.md §4.1).
 """
+
 from __future__ import annotations
 
 import os
@@ -11,12 +12,11 @@ from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from wam_dmp_node.core.learning.demonstration import Demonstration, resample
 from wam_cell_description.kinematics import JOINT_NAMES
-
+from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, TimeScale, slowest, time_scale_needed
 from wam_dmp_node.core.files.mcap_reader import read_messages
 from wam_dmp_node.core.files.mcap_types import JOINT_STATE_TYPE, canonical_type_name
-from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, TimeScale, slowest, time_scale_needed
+from wam_dmp_node.core.learning.demonstration import Demonstration, resample
 
 DEFAULT_DT = 0.01
 
@@ -26,18 +26,28 @@ def _on_grid(demos: dict[str, Demonstration], dt: float) -> dict[str, Demonstrat
     start = max(d.t[0] for d in demos.values())
     end = min(d.t[-1] for d in demos.values())
     if end - start < 2 * dt:
-        raise ValueError(f'the arms\' recordings overlap for only {max(end - start, 0.0):.3f} s')
+        raise ValueError(f"the arms' recordings overlap for only {max(end - start, 0.0):.3f} s")
     out = {}
     for arm, demo in demos.items():
         keep = (demo.t >= start - 1e-12) & (demo.t <= end + 1e-12)
-        trimmed = Demonstration(demo.t[keep] - start, demo.positions[keep], demo.velocities[keep],
-                                demo.accelerations[keep], demo.joint_names)
+        trimmed = Demonstration(
+            demo.t[keep] - start,
+            demo.positions[keep],
+            demo.velocities[keep],
+            demo.accelerations[keep],
+            demo.joint_names,
+        )
         out[arm] = resample(trimmed, dt)
     return out
 
 
-def demonstration_from_samples(t: np.ndarray, positions: np.ndarray, joint_names: Sequence[str],
-                               dt: float = DEFAULT_DT, velocities: np.ndarray | None = None) -> Demonstration:
+def demonstration_from_samples(
+    t: np.ndarray,
+    positions: np.ndarray,
+    joint_names: Sequence[str],
+    dt: float = DEFAULT_DT,
+    velocities: np.ndarray | None = None,
+) -> Demonstration:
     """Recorded joint states (stamps with jitter, repeats) -> a Demonstration on a uniform dt grid.
 
     Positions, and the recorded velocities when the driver sends them, are interpolated onto the
@@ -53,29 +63,35 @@ def demonstration_from_samples(t: np.ndarray, positions: np.ndarray, joint_names
     if steps < 3:
         raise ValueError(f'the recording spans {t[-1]:.3f} s: fewer than 3 samples at dt = {dt}')
     grid = dt * np.arange(steps)
-    on_grid = lambda values: np.column_stack([np.interp(grid, t, values[:, j])  # noqa: E731
-                                              for j in range(values.shape[1])])
+
+    def on_grid(values: np.ndarray) -> np.ndarray:
+        return np.column_stack([np.interp(grid, t, values[:, j]) for j in range(values.shape[1])])
+
     q = on_grid(positions)
-    qd = (np.gradient(q, dt, axis=0, edge_order=2) if velocities is None
-          else on_grid(np.asarray(velocities, dtype=float)[keep]))
+    qd = (
+        np.gradient(q, dt, axis=0, edge_order=2)
+        if velocities is None
+        else on_grid(np.asarray(velocities, dtype=float)[keep])
+    )
     return Demonstration(grid, q, qd, np.gradient(qd, dt, axis=0, edge_order=2), tuple(joint_names))
 
 
-def time_scaled(demos: Mapping[str, Demonstration], dt: float = DEFAULT_DT,
-                margin: float = DEFAULT_LIMIT_MARGIN) -> tuple[dict[str, Demonstration], TimeScale]:
+def time_scaled(
+    demos: Mapping[str, Demonstration], dt: float = DEFAULT_DT, margin: float = DEFAULT_LIMIT_MARGIN
+) -> tuple[dict[str, Demonstration], TimeScale]:
     """The demonstrations slowed down by one uniform factor to stay within the arm's limits, on the dt grid.
 
     Demonstrations are time-scaled, rollouts are not: t' = s t, velocities / s, accelerations / s^2
     (s from :func:`time_scale_needed`, the largest over the arms so they stay in step).
     """
-    scale = slowest([time_scale_needed(d.t, d.positions, d.velocities, margin, d.joint_names)
-                     for d in demos.values()])
+    scale = slowest([time_scale_needed(d.t, d.positions, d.velocities, margin, d.joint_names) for d in demos.values()])
     if scale.factor <= 1.0:
         return dict(demos), scale
     s = scale.factor
-    slowed = {arm: resample(Demonstration(d.t * s, d.positions, d.velocities / s, d.accelerations / s**2,
-                                          d.joint_names), dt)
-              for arm, d in demos.items()}
+    slowed = {
+        arm: resample(Demonstration(d.t * s, d.positions, d.velocities / s, d.accelerations / s**2, d.joint_names), dt)
+        for arm, d in demos.items()
+    }
     return slowed, scale
 
 
@@ -86,9 +102,13 @@ def _reorder(names: Sequence[str], positions: np.ndarray, expected: Sequence[str
     return positions[:, [list(names).index(n) for n in expected]]
 
 
-def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: float = DEFAULT_DT,
-                             joint_names: Mapping[str, Sequence[str]] | None = None) -> dict[str, Demonstration]:
-    """arm -> Demonstration from the JointState topics of a recording (arm -> topic).
+def load_mcap_demonstrations(
+    path: str | Path,
+    topics: Mapping[str, str],
+    dt: float = DEFAULT_DT,
+    joint_names: Mapping[str, Sequence[str]] | None = None,
+) -> dict[str, Demonstration]:
+    """Arm -> Demonstration from the JointState topics of a recording (arm -> topic).
 
     joint_names: arm -> the driver's names of its joints in Barrett order (default
     wam_j1..wam_j7); the demonstrations carry Barrett names.
@@ -98,14 +118,19 @@ def load_mcap_demonstrations(path: str | Path, topics: Mapping[str, str], dt: fl
         t, positions, velocities, _eff, names = load_joint_state_demo(path, topic)
         driver_names = JOINT_NAMES if joint_names is None else joint_names[arm]
         demos[arm] = demonstration_from_samples(
-            t, _reorder(names, positions, driver_names), JOINT_NAMES, dt,
-            None if velocities is None else _reorder(names, velocities, driver_names))
+            t,
+            _reorder(names, positions, driver_names),
+            JOINT_NAMES,
+            dt,
+            None if velocities is None else _reorder(names, velocities, driver_names),
+        )
     return _on_grid(demos, dt)
 
 
-def load_text_demonstrations(path: str | Path, dt: float = DEFAULT_DT,
-                             arms: Sequence[str] = ('left', 'right')) -> dict[str, Demonstration]:
-    """arm -> Demonstration from a FullData.txt (arm 1 = left, arm 2 = right)."""
+def load_text_demonstrations(
+    path: str | Path, dt: float = DEFAULT_DT, arms: Sequence[str] = ('left', 'right')
+) -> dict[str, Demonstration]:
+    """Arm -> Demonstration from a FullData.txt (arm 1 = left, arm 2 = right)."""
     from wam_dmp_node.core.files.thesis_text import read_full_data
 
     data = read_full_data(path)
@@ -114,8 +139,12 @@ def load_text_demonstrations(path: str | Path, dt: float = DEFAULT_DT,
     return _on_grid(demos, dt)
 
 
-def load_demonstrations(path: str | Path, topics: Mapping[str, str], dt: float = DEFAULT_DT,
-                        joint_names: Mapping[str, Sequence[str]] | None = None) -> dict[str, Demonstration]:
+def load_demonstrations(
+    path: str | Path,
+    topics: Mapping[str, str],
+    dt: float = DEFAULT_DT,
+    joint_names: Mapping[str, Sequence[str]] | None = None,
+) -> dict[str, Demonstration]:
     """By extension: .mcap (recorder) or .txt (thesis text)."""
     path = Path(path)
     if not path.is_file():
@@ -131,8 +160,9 @@ def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def load_joint_state_demo(path: os.PathLike | str, topic: str) -> Tuple[
-        np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray], List[str]]:
+def load_joint_state_demo(
+    path: os.PathLike | str, topic: str
+) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray], List[str]]:
     """Read a JointState demonstration from an MCAP file (docs/design.md §4.1 demonstration matrix).
 
     Returns ``(t, positions, velocities, efforts, names)``: ``t`` (N,) seconds from the first

@@ -1,13 +1,14 @@
 """The folder of one learning episode (docs/design.md §9.3 / learner): everything needed to inspect or resume it.
 
-    config.json            resolved episode configuration, backend, demo source
-    checkpoint.npz         state after the last update (mu, Sigma, Omega, RNG state, curve)
-    progress.csv           one row per update (the learning curve and REPS diagnostics)
-    learning_curve.png     reward of the mean per update, ±2σ band of the sample rewards
-    learned_parameters.json  DMP parameters of the learned mean, per learning arm
-    learned_motion.mcap    the learned motion: commanded, and executed for sim/robot backends
-    result.json            final state, message and figures
+config.json            resolved episode configuration, backend, demo source
+checkpoint.npz         state after the last update (mu, Sigma, Omega, RNG state, curve)
+progress.csv           one row per update (the learning curve and REPS diagnostics)
+learning_curve.png     reward of the mean per update, ±2σ band of the sample rewards
+learned_parameters.json  DMP parameters of the learned mean, per learning arm
+learned_motion.mcap    the learned motion: commanded, and executed for sim/robot backends
+result.json            final state, message and figures
 """
+
 from __future__ import annotations
 
 import json
@@ -17,12 +18,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from wam_dmp_node.core.plots.curves import plot_learning_curves, write_csv
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.kinematics import JOINT_NAMES
 from wam_dmp_node.core.learning.dmp import Rollouts
 from wam_dmp_node.core.learning.episode import Episode, load_checkpoint
-from wam_cell_description.kinematics import JOINT_NAMES
 from wam_dmp_node.core.learning.parameters import DmpParameterSet
-from wam_cell_description import driver_interface as driver
+from wam_dmp_node.core.plots.curves import plot_learning_curves, write_csv
 
 CHECKPOINT = 'checkpoint.npz'
 
@@ -67,26 +68,34 @@ class EpisodeFolder:
         self.episode.save_checkpoint(self.folder / CHECKPOINT)
         write_csv(self.episode.records, self.folder / 'progress.csv')
 
-    def finish(self, state: str, message: str, learned: Mapping[str, DmpParameterSet],
-               executed: Mapping[str, Rollouts] | None) -> dict[str, Any]:
+    def finish(
+        self, state: str, message: str, learned: Mapping[str, DmpParameterSet], executed: Mapping[str, Rollouts] | None
+    ) -> dict[str, Any]:
         episode = self.episode
         if episode.records:
-            plot_learning_curves({episode.config.method: episode.records},
-                                 self.folder / 'learning_curve.png',
-                                 title=f'{episode.config.task} ({episode.config.method})')
-        (self.folder / 'learned_parameters.json').write_text(json.dumps(
-            {arm: parameter_dict(p) for arm, p in learned.items()}, indent=2))
+            plot_learning_curves(
+                {episode.config.method: episode.records},
+                self.folder / 'learning_curve.png',
+                title=f'{episode.config.task} ({episode.config.method})',
+            )
+        (self.folder / 'learned_parameters.json').write_text(
+            json.dumps({arm: parameter_dict(p) for arm, p in learned.items()}, indent=2)
+        )
         # A resumed episode replaces the motion of its earlier, interrupted run, atomically.
         motion = self.folder / 'learned_motion.mcap'
         partial = motion.with_name(motion.name + '.partial')
         partial.unlink(missing_ok=True)
         write_motion_mcap(partial, episode.model.dt, episode.mean_trajectories(), executed)
         partial.replace(motion)
-        result = {'state': state, 'message': message, 'updates_done': len(episode.records),
-                  'rollouts_done': episode.records[-1].rollouts if episode.records else 0,
-                  'initial_reward': episode.initial_reward,
-                  'final_reward': episode.records[-1].mean_reward if episode.records else episode.initial_reward,
-                  'mean_rewards': [r.mean_reward for r in episode.records]}
+        result = {
+            'state': state,
+            'message': message,
+            'updates_done': len(episode.records),
+            'rollouts_done': episode.records[-1].rollouts if episode.records else 0,
+            'initial_reward': episode.initial_reward,
+            'final_reward': episode.records[-1].mean_reward if episode.records else episode.initial_reward,
+            'mean_rewards': [r.mean_reward for r in episode.records],
+        }
         (self.folder / 'result.json').write_text(json.dumps(result, indent=2))
         return result
 
@@ -100,25 +109,42 @@ def learned_parameters(episode: Episode) -> dict[str, DmpParameterSet]:
     for i, arm in enumerate(episode.learners):
         cols = slice(i * len(JOINT_NAMES), (i + 1) * len(JOINT_NAMES))
         out[arm] = DmpParameterSet(
-            joint_names=tuple(JOINT_NAMES), config=model.config,
-            weights=weights.reshape(-1, nf)[cols].reshape(-1), start=model.y0[cols],
-            start_velocity=model.start_velocity[cols], goal=model.goal[cols],
-            duration=model.tau, dt=model.dt)
+            joint_names=tuple(JOINT_NAMES),
+            config=model.config,
+            weights=weights.reshape(-1, nf)[cols].reshape(-1),
+            start=model.y0[cols],
+            start_velocity=model.start_velocity[cols],
+            goal=model.goal[cols],
+            duration=model.tau,
+            dt=model.dt,
+        )
     return out
 
 
 def parameter_dict(params: DmpParameterSet) -> dict[str, Any]:
-    return {'joint_names': list(params.joint_names), 'num_basis': params.config.num_basis,
-            'weights': params.weights.tolist(), 'start': params.start.tolist(),
-            'start_velocity': params.start_velocity.tolist(), 'goal': params.goal.tolist(),
-            'duration': params.duration, 'dt': params.dt, 'alpha_z': params.config.alpha_z,
-            'beta_z': params.config.beta_z, 'alpha_x': params.config.alpha_x}
+    return {
+        'joint_names': list(params.joint_names),
+        'num_basis': params.config.num_basis,
+        'weights': params.weights.tolist(),
+        'start': params.start.tolist(),
+        'start_velocity': params.start_velocity.tolist(),
+        'goal': params.goal.tolist(),
+        'duration': params.duration,
+        'dt': params.dt,
+        'alpha_z': params.config.alpha_z,
+        'beta_z': params.config.beta_z,
+        'alpha_x': params.config.alpha_x,
+    }
 
 
-def write_motion_mcap(path: Path, dt: float, commanded: Mapping[str, Rollouts],
-                      executed: Mapping[str, Rollouts] | None) -> None:
-    """The learned motion: per arm a trajectory command on /<arm>/wam/joint_trajectory (so that
-    playing the file moves the arms) and JointState samples of what was commanded and executed."""
+def write_motion_mcap(
+    path: Path, dt: float, commanded: Mapping[str, Rollouts], executed: Mapping[str, Rollouts] | None
+) -> None:
+    """Write the learned motion to MCAP.
+
+    Per arm a trajectory command on /<arm>/wam/joint_trajectory (so that playing the file moves
+    the arms) and JointState samples of what was commanded and executed.
+    """
     from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
     with McapRecordingWriter(path) as writer:
@@ -129,15 +155,30 @@ def write_motion_mcap(path: Path, dt: float, commanded: Mapping[str, Rollouts],
                 writer.add_topic(f'/learned/{arm}/executed', 'sensor_msgs/msg/JointState')
         for arm, rollouts in commanded.items():
             q, qd = rollouts.positions[0], rollouts.velocities[0]
-            points = [{'positions': q[i].tolist(), 'velocities': qd[i].tolist(), 'accelerations': [],
-                       'effort': [], 'time_from_start': _duration(i * dt)} for i in range(q.shape[0])]
-            writer.write_message(driver.topic(arm, driver.JOINT_TRAJECTORY), {
-                'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''},
-                'joint_names': list(JOINT_NAMES), 'points': points}, log_time_ns=1)
+            points = [
+                {
+                    'positions': q[i].tolist(),
+                    'velocities': qd[i].tolist(),
+                    'accelerations': [],
+                    'effort': [],
+                    'time_from_start': _duration(i * dt),
+                }
+                for i in range(q.shape[0])
+            ]
+            writer.write_message(
+                driver.topic(arm, driver.JOINT_TRAJECTORY),
+                {
+                    'header': {'stamp': {'sec': 0, 'nanosec': 0}, 'frame_id': ''},
+                    'joint_names': list(JOINT_NAMES),
+                    'points': points,
+                },
+                log_time_ns=1,
+            )
             _write_states(writer, f'/learned/{arm}/commanded', dt, q, qd)
             if executed is not None and arm in executed:
-                _write_states(writer, f'/learned/{arm}/executed', dt, executed[arm].positions[0],
-                              executed[arm].velocities[0])
+                _write_states(
+                    writer, f'/learned/{arm}/executed', dt, executed[arm].positions[0], executed[arm].velocities[0]
+                )
 
 
 def _duration(seconds: float) -> dict[str, int]:
@@ -148,6 +189,14 @@ def _duration(seconds: float) -> dict[str, int]:
 def _write_states(writer, topic: str, dt: float, q: np.ndarray, qd: np.ndarray) -> None:
     for i in range(q.shape[0]):
         t = _duration(i * dt)
-        writer.write_message(topic, {'header': {'stamp': t, 'frame_id': ''}, 'name': list(JOINT_NAMES),
-                                     'position': q[i].tolist(), 'velocity': qd[i].tolist(), 'effort': []},
-                             log_time_ns=1 + int(round(i * dt * 1e9)))
+        writer.write_message(
+            topic,
+            {
+                'header': {'stamp': t, 'frame_id': ''},
+                'name': list(JOINT_NAMES),
+                'position': q[i].tolist(),
+                'velocity': qd[i].tolist(),
+                'effort': [],
+            },
+            log_time_ns=1 + int(round(i * dt * 1e9)),
+        )

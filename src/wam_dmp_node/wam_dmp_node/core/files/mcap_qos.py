@@ -36,8 +36,7 @@ def qos_profiles_yaml(profiles: Sequence[Mapping[str, Any]]) -> str:
         for key in ('deadline', 'lifespan', 'liveliness_lease_duration'):
             merged[key] = {'sec': int(merged[key]['sec']), 'nsec': int(merged[key]['nsec'])}
         merged['depth'] = int(merged['depth'])
-        merged['avoid_ros_namespace_conventions'] = bool(
-            merged['avoid_ros_namespace_conventions'])
+        merged['avoid_ros_namespace_conventions'] = bool(merged['avoid_ros_namespace_conventions'])
         out.append(merged)
     return yaml.safe_dump(out, sort_keys=False, default_flow_style=False) if out else ''
 

@@ -17,6 +17,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
+
 from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles
 
 
@@ -73,7 +74,8 @@ def _channel_info(channel: Channel, schema: Optional[Schema]) -> ChannelInfo:
         message_encoding=channel.message_encoding,
         schema_encoding=schema.encoding if schema else '',
         definition=schema.data.decode() if schema else '',
-        metadata=dict(channel.metadata))
+        metadata=dict(channel.metadata),
+    )
 
 
 def _has_summary(path: Path) -> bool:
@@ -140,8 +142,9 @@ def _iter_raw(path: Path) -> Iterator[Tuple[Optional[Schema], Channel, Message]]
         yield schemas.get(channel.schema_id), channel, message
 
 
-def read_messages(path: os.PathLike | str, topics: Optional[Sequence[str]] = None,
-                  decode: bool = True) -> Iterator[RecordedMessage]:
+def read_messages(
+    path: os.PathLike | str, topics: Optional[Sequence[str]] = None, decode: bool = True
+) -> Iterator[RecordedMessage]:
     """Messages of an MCAP file, decoded with mcap_ros2 unless ``decode`` is False.
 
     Complete files are read through their index in log-time order; a file cut short (no
@@ -163,12 +166,15 @@ def read_messages(path: os.PathLike | str, topics: Optional[Sequence[str]] = Non
                 decoders[key] = factory.decoder_for(channel.message_encoding, schema)
             decoder = decoders[key]
             if decoder is None:
-                raise ValueError(f'cannot decode {channel.topic}: encoding '
-                                 f'{channel.message_encoding!r}, schema '
-                                 f'{schema.encoding if schema else None!r}')
+                raise ValueError(
+                    f'cannot decode {channel.topic}: encoding '
+                    f'{channel.message_encoding!r}, schema '
+                    f'{schema.encoding if schema else None!r}'
+                )
             decoded = decoder(message.data)
-        yield RecordedMessage(channel.topic, schema.name if schema else '', message.log_time,
-                              message.publish_time, message.data, decoded)
+        yield RecordedMessage(
+            channel.topic, schema.name if schema else '', message.log_time, message.publish_time, message.data, decoded
+        )
 
 
 def read_info(path: os.PathLike | str) -> RecordingInfo:
@@ -187,8 +193,7 @@ def read_info(path: os.PathLike | str) -> RecordingInfo:
         assert summary is not None
         info = RecordingInfo(path, True, profile)
         for channel in summary.channels.values():
-            info.channels[channel.topic] = _channel_info(
-                channel, summary.schemas.get(channel.schema_id))
+            info.channels[channel.topic] = _channel_info(channel, summary.schemas.get(channel.schema_id))
         stats = summary.statistics
         if stats is not None:
             for cid, count in stats.channel_message_counts.items():

@@ -1,5 +1,7 @@
-"""Message types of a recording: names, ``ros2msg`` definition texts and RIHS01 type hashes
-(docs/design.md §10.1), read from the installed interface files without rclpy."""
+"""Message types of a recording: names, ``ros2msg`` definition texts and RIHS01 type hashes.
+
+Read from the installed interface files without rclpy (docs/design.md §10.1).
+"""
 
 from __future__ import annotations
 
@@ -12,17 +14,31 @@ from typing import List, Optional, Sequence
 
 from ament_index_python import get_search_paths
 
-
 DELIMITER = '=' * 80
 
 ROS_DISTRO = 'jazzy'
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 
-PRIMITIVE_TYPES = frozenset({
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-    'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring',
-})
+PRIMITIVE_TYPES = frozenset(
+    {
+        'bool',
+        'byte',
+        'char',
+        'float32',
+        'float64',
+        'int8',
+        'uint8',
+        'int16',
+        'uint16',
+        'int32',
+        'uint32',
+        'int64',
+        'uint64',
+        'string',
+        'wstring',
+    }
+)
 
 # rmw's "infinite" duration as the middleware reports it (RMW_DURATION_INFINITE).
 
@@ -33,8 +49,7 @@ def canonical_type_name(type_name: str) -> str:
     """Return ``pkg/msg/Type`` for ``pkg/Type`` or ``pkg/msg/Type`` (rosbag2's schema name)."""
     match = _TYPE_RE.match(type_name.strip())
     if not match:
-        raise ValueError(f'not a ROS 2 message type name: {type_name!r} '
-                         "(expected 'pkg/msg/Type')")
+        raise ValueError(f"not a ROS 2 message type name: {type_name!r} (expected 'pkg/msg/Type')")
     return f'{match.group(1)}/msg/{match.group(3)}'
 
 
@@ -55,8 +70,9 @@ def ament_prefixes(prefixes: Optional[Sequence[os.PathLike | str]] = None) -> Li
     return found
 
 
-def find_interface_file(type_name: str, suffix: str = '.msg',
-                        prefixes: Optional[Sequence[os.PathLike | str]] = None) -> Path:
+def find_interface_file(
+    type_name: str, suffix: str = '.msg', prefixes: Optional[Sequence[os.PathLike | str]] = None
+) -> Path:
     """Locate ``share/<pkg>/msg/<Type><suffix>`` for a message type on the install prefixes."""
     pkg, _, name = canonical_type_name(type_name).split('/')
     searched = ament_prefixes(prefixes)
@@ -64,8 +80,10 @@ def find_interface_file(type_name: str, suffix: str = '.msg',
         candidate = prefix / 'share' / pkg / 'msg' / f'{name}{suffix}'
         if candidate.is_file():
             return candidate
-    raise ValueError(f'no definition file for {type_name} ({name}{suffix}) under share/{pkg}/msg '
-                     f'of {", ".join(str(p) for p in searched)}')
+    raise ValueError(
+        f'no definition file for {type_name} ({name}{suffix}) under share/{pkg}/msg '
+        f'of {", ".join(str(p) for p in searched)}'
+    )
 
 
 def _dependencies(package: str, text: str) -> List[str]:
@@ -87,8 +105,7 @@ def _dependencies(package: str, text: str) -> List[str]:
     return sorted(deps)
 
 
-def message_definition(type_name: str,
-                       prefixes: Optional[Sequence[os.PathLike | str]] = None) -> str:
+def message_definition(type_name: str, prefixes: Optional[Sequence[os.PathLike | str]] = None) -> str:
     """Full ``ros2msg`` definition text as rosbag2 builds it (docs/design.md §10).
 
     The type's .msg text comes first; every dependency follows once, depth first in sorted
@@ -109,8 +126,7 @@ def message_definition(type_name: str,
     return expand(canonical_type_name(type_name))
 
 
-def type_description_hash(type_name: str,
-                          prefixes: Optional[Sequence[os.PathLike | str]] = None) -> str:
+def type_description_hash(type_name: str, prefixes: Optional[Sequence[os.PathLike | str]] = None) -> str:
     """RIHS01 type hash of a message type from its installed ``.json`` description, or ''."""
     canonical = canonical_type_name(type_name)
     try:

@@ -20,9 +20,14 @@ import yaml
 from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 from mcap_ros2._dynamic import serialize_dynamic
-from wam_dmp_node.core.files.mcap_types import (ROS_DISTRO, canonical_type_name, message_definition,
-                                                 type_description_hash)
+
 from wam_dmp_node.core.files.mcap_qos import qos_profiles_yaml
+from wam_dmp_node.core.files.mcap_types import (
+    ROS_DISTRO,
+    canonical_type_name,
+    message_definition,
+    type_description_hash,
+)
 
 ROSBAG2_METADATA_VERSION = 9
 
@@ -58,11 +63,16 @@ class McapRecordingWriter:
     ROS-free producers.  Thread-safe.  Refuses to overwrite an existing file.
     """
 
-    def __init__(self, path: os.PathLike | str, *, compression: str = 'zstd',
-                 chunk_size: int = DEFAULT_CHUNK_SIZE,
-                 flush_period: float = DEFAULT_FLUSH_PERIOD,
-                 prefixes: Optional[Sequence[os.PathLike | str]] = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        path: os.PathLike | str,
+        *,
+        compression: str = 'zstd',
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        flush_period: float = DEFAULT_FLUSH_PERIOD,
+        prefixes: Optional[Sequence[os.PathLike | str]] = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         if compression not in _COMPRESSION:
             raise ValueError(f'compression must be one of none, zstd, lz4, not {compression!r}')
         if not flush_period > 0.0:
@@ -84,10 +94,10 @@ class McapRecordingWriter:
         self._clock = clock
         self._flush_period = float(flush_period)
         self._lock = threading.Lock()
-        self._writer = Writer(self._file, chunk_size=chunk_size,
-                              compression=_COMPRESSION[compression], enable_crcs=True)
-        self._writer.start(profile=Profile.ROS2,
-                           library=f'wam_dmp_node; {LIBRARY_IDENTIFIER}')
+        self._writer = Writer(
+            self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression], enable_crcs=True
+        )
+        self._writer.start(profile=Profile.ROS2, library=f'wam_dmp_node; {LIBRARY_IDENTIFIER}')
         self._schemas: Dict[str, Tuple[int, str]] = {}
         self._topics: Dict[str, _Topic] = {}
         self._by_channel: Dict[int, _Topic] = {}
@@ -116,9 +126,14 @@ class McapRecordingWriter:
         return self._closed
 
     # -- registration
-    def add_topic(self, topic: str, type_name: str,
-                  qos_profiles: Sequence[Mapping[str, Any]] = (),
-                  definition: Optional[str] = None, type_hash: Optional[str] = None) -> int:
+    def add_topic(
+        self,
+        topic: str,
+        type_name: str,
+        qos_profiles: Sequence[Mapping[str, Any]] = (),
+        definition: Optional[str] = None,
+        type_hash: Optional[str] = None,
+    ) -> int:
         """Register a topic (schema once per type, one channel per topic); return its channel id.
 
         ``definition`` defaults to the text built from the installed .msg files and
@@ -133,17 +148,14 @@ class McapRecordingWriter:
             if topic in self._topics:
                 raise ValueError(f'topic {topic} is already registered')
             if canonical not in self._schemas:
-                text = definition if definition is not None else message_definition(
-                    canonical, self._prefixes)
-                schema_id = self._writer.register_schema(
-                    canonical, SchemaEncoding.ROS2, text.encode())
+                text = definition if definition is not None else message_definition(canonical, self._prefixes)
+                schema_id = self._writer.register_schema(canonical, SchemaEncoding.ROS2, text.encode())
                 self._schemas[canonical] = (schema_id, text)
             schema_id, text = self._schemas[canonical]
             if type_hash is None:
                 type_hash = type_description_hash(canonical, self._prefixes)
             metadata = {'offered_qos_profiles': qos_yaml, 'topic_type_hash': type_hash}
-            channel_id = self._writer.register_channel(
-                topic, MessageEncoding.CDR, schema_id, metadata=metadata)
+            channel_id = self._writer.register_channel(topic, MessageEncoding.CDR, schema_id, metadata=metadata)
             entry = _Topic(channel_id, topic, canonical, qos_yaml, type_hash, definition=text)
             self._topics[topic] = entry
             self._by_channel[channel_id] = entry
@@ -157,8 +169,7 @@ class McapRecordingWriter:
             raise ValueError(f'topic {topic} is not registered') from None
 
     # -- writing
-    def write(self, channel_id: int, data: bytes, log_time_ns: int,
-              publish_time_ns: Optional[int] = None) -> None:
+    def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: Optional[int] = None) -> None:
         """Append one serialized CDR message; close the chunk if ``flush_period`` has elapsed."""
         with self._lock:
             self._check_open()
@@ -167,16 +178,17 @@ class McapRecordingWriter:
                 raise ValueError(f'unknown channel id {channel_id}')
             log_time_ns = int(log_time_ns)
             self._writer.add_message(
-                channel_id, log_time=log_time_ns, data=bytes(data),
-                publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns))
+                channel_id,
+                log_time=log_time_ns,
+                data=bytes(data),
+                publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns),
+            )
             entry.count += 1
-            self._start_ns = log_time_ns if self._start_ns is None else min(
-                self._start_ns, log_time_ns)
+            self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
             self._end_ns = max(self._end_ns, log_time_ns)
             self._flush_locked(force=False)
 
-    def write_message(self, topic: str, message: Any, log_time_ns: int,
-                      publish_time_ns: Optional[int] = None) -> None:
+    def write_message(self, topic: str, message: Any, log_time_ns: int, publish_time_ns: Optional[int] = None) -> None:
         """CDR-encode ``message`` (mapping or object with the type's fields) and append it."""
         entry = self._topics.get(topic)
         if entry is None:
@@ -187,8 +199,10 @@ class McapRecordingWriter:
         self.write(entry.channel_id, entry.encoder(message), log_time_ns, publish_time_ns)
 
     def flush_if_due(self) -> bool:
-        """Close the open chunk and flush the file if ``flush_period`` has elapsed (call
-        periodically so a quiet stream is not held in memory)."""
+        """Close the open chunk and flush the file if ``flush_period`` has elapsed.
+
+        Call it periodically, so that a quiet stream is not held in memory.
+        """
         with self._lock:
             if self._closed:
                 return False
@@ -206,8 +220,7 @@ class McapRecordingWriter:
             if not self._closed:
                 self._closed = True
                 try:
-                    self._writer.add_metadata(
-                        'rosbag2', {'serialized_metadata': self._bag_metadata()})
+                    self._writer.add_metadata('rosbag2', {'serialized_metadata': self._bag_metadata()})
                     self._writer.finish()
                     self._file.flush()
                     os.fsync(self._file.fileno())
@@ -238,11 +251,19 @@ class McapRecordingWriter:
         """YAML of rosbag2's BagMetadata (version 9) for the ``rosbag2`` metadata record."""
         start = self._start_ns or 0
         duration = self._end_ns - start if self._start_ns is not None else 0
-        topics = [{
-            'topic_metadata': {
-                'name': t.name, 'type': t.type_name, 'serialization_format': 'cdr',
-                'offered_qos_profiles': t.qos_yaml, 'type_description_hash': t.type_hash},
-            'message_count': t.count} for t in self._topics.values()]
+        topics = [
+            {
+                'topic_metadata': {
+                    'name': t.name,
+                    'type': t.type_name,
+                    'serialization_format': 'cdr',
+                    'offered_qos_profiles': t.qos_yaml,
+                    'type_description_hash': t.type_hash,
+                },
+                'message_count': t.count,
+            }
+            for t in self._topics.values()
+        ]
         count = sum(t.count for t in self._topics.values())
         meta = {
             'version': ROSBAG2_METADATA_VERSION,
@@ -254,10 +275,14 @@ class McapRecordingWriter:
             'compression_format': '',
             'compression_mode': '',
             'relative_file_paths': [self.path.name],
-            'files': [{'path': self.path.name,
-                       'starting_time': {'nanoseconds_since_epoch': start},
-                       'duration': {'nanoseconds': duration},
-                       'message_count': count}],
+            'files': [
+                {
+                    'path': self.path.name,
+                    'starting_time': {'nanoseconds_since_epoch': start},
+                    'duration': {'nanoseconds': duration},
+                    'message_count': count,
+                }
+            ],
             'custom_data': {},
             'ros_distro': ROS_DISTRO,
         }

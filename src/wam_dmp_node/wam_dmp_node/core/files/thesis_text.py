@@ -20,13 +20,11 @@ from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
-from wam_dmp_node.core.files.mcap_types import JOINT_STATE_TYPE
-
-from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
-
-from wam_dmp_node.core.files.mcap_reader import read_messages
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS, JOINT_NAMES
+from wam_dmp_node.core.files.mcap_reader import read_messages
+from wam_dmp_node.core.files.mcap_types import JOINT_STATE_TYPE
+from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
 DOF = 7
 N_COLUMNS = 1 + 6 * DOF
@@ -63,17 +61,18 @@ class FullData:
 
     def matrix(self) -> np.ndarray:
         """The (N, 43) table in the file's column order."""
-        return np.column_stack([self.t, self.q1, self.q2, self.qd1, self.qd2,
-                                self.qdd1, self.qdd2])
+        return np.column_stack([self.t, self.q1, self.q2, self.qd1, self.qd2, self.qdd1, self.qdd2])
 
     @classmethod
     def from_matrix(cls, table: np.ndarray) -> 'FullData':
         """Split an (N, 43) table into its columns."""
         table = np.atleast_2d(np.asarray(table, dtype=float))
         if table.shape[1] != N_COLUMNS:
-            raise ValueError(f'FullData rows need {N_COLUMNS} columns (time, q1, q2, qd1, qd2, '
-                             f'qdd1, qdd2 of 7 joints), got {table.shape[1]}')
-        blocks = [table[:, 1 + k * DOF:1 + (k + 1) * DOF] for k in range(6)]
+            raise ValueError(
+                f'FullData rows need {N_COLUMNS} columns (time, q1, q2, qd1, qd2, '
+                f'qdd1, qdd2 of 7 joints), got {table.shape[1]}'
+            )
+        blocks = [table[:, 1 + k * DOF : 1 + (k + 1) * DOF] for k in range(6)]
         return cls(table[:, 0], *blocks)
 
     def arm(self, index: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,14 +90,12 @@ def read_full_data(path: os.PathLike | str) -> FullData:
     if not path.is_file():
         raise ValueError(f'no such file: {path}')
     text = path.read_text().replace(',', ' ').replace(';', ' ')
-    rows = [line.split() for line in text.splitlines()
-            if line.strip() and not line.lstrip().startswith(('%', '#'))]
+    rows = [line.split() for line in text.splitlines() if line.strip() and not line.lstrip().startswith(('%', '#'))]
     if not rows:
         raise ValueError(f'{path} holds no samples')
     widths = {len(r) for r in rows}
     if widths != {N_COLUMNS}:
-        raise ValueError(f'{path}: every row needs {N_COLUMNS} numbers, found row widths '
-                         f'{sorted(widths)}')
+        raise ValueError(f'{path}: every row needs {N_COLUMNS} numbers, found row widths {sorted(widths)}')
     try:
         table = np.array(rows, dtype=float)
     except ValueError as err:
@@ -118,10 +115,15 @@ def _time_fields(t_ns: int) -> Dict[str, int]:
     return {'sec': t_ns // 1_000_000_000, 'nanosec': t_ns % 1_000_000_000}
 
 
-def full_data_to_mcap(data: FullData, out_path: os.PathLike | str, *,
-                      arms: Sequence[str] = ARMS, start_time_ns: int = 0,
-                      joint_names: Sequence[str] = WAM_JOINT_NAMES,
-                      compression: str = 'zstd') -> Dict[str, int]:
+def full_data_to_mcap(
+    data: FullData,
+    out_path: os.PathLike | str,
+    *,
+    arms: Sequence[str] = ARMS,
+    start_time_ns: int = 0,
+    joint_names: Sequence[str] = WAM_JOINT_NAMES,
+    compression: str = 'zstd',
+) -> Dict[str, int]:
     """Write both arms of ``data`` to MCAP; sample time t is stamped ``start_time_ns + t``.
 
     Returns the per-topic message counts.
@@ -145,18 +147,34 @@ def full_data_to_mcap(data: FullData, out_path: os.PathLike | str, *,
             rel = stamp - start_time_ns
             for k, (js, acc) in enumerate(topics):
                 q, qd, qdd = data.arm(k)
-                writer.write_message(js, {
-                    'header': {'stamp': _time_fields(stamp), 'frame_id': ''},
-                    'name': names, 'position': q[i].tolist(), 'velocity': qd[i].tolist(),
-                    'effort': []}, stamp)
-                writer.write_message(acc, {
-                    'positions': [], 'velocities': [], 'accelerations': qdd[i].tolist(),
-                    'effort': [], 'time_from_start': _time_fields(rel)}, stamp)
+                writer.write_message(
+                    js,
+                    {
+                        'header': {'stamp': _time_fields(stamp), 'frame_id': ''},
+                        'name': names,
+                        'position': q[i].tolist(),
+                        'velocity': qd[i].tolist(),
+                        'effort': [],
+                    },
+                    stamp,
+                )
+                writer.write_message(
+                    acc,
+                    {
+                        'positions': [],
+                        'velocities': [],
+                        'accelerations': qdd[i].tolist(),
+                        'effort': [],
+                        'time_from_start': _time_fields(rel),
+                    },
+                    stamp,
+                )
         return writer.topic_counts
 
 
-def _arm_series(path: Path, arm: str, joint_names: Sequence[str]
-                ) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray]]:
+def _arm_series(
+    path: Path, arm: str, joint_names: Sequence[str]
+) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray]]:
     """(stamps ns, q, qd or None, qdd or None) of one arm, columns in ``joint_names`` order."""
     js, acc = driver.topic(arm, driver.JOINT_STATES), driver.topic(arm, 'joint_accelerations')
     stamps, q, qd, acc_by_log, logs = [], [], [], {}, []
@@ -184,9 +202,13 @@ def _arm_series(path: Path, arm: str, joint_names: Sequence[str]
     return np.asarray(stamps, dtype=np.int64), np.vstack(q), vel, qdd
 
 
-def mcap_to_full_data(path: os.PathLike | str, *, arms: Sequence[str] = ARMS,
-                      start_time_ns: Optional[int] = 0,
-                      joint_names: Sequence[str] = WAM_JOINT_NAMES) -> FullData:
+def mcap_to_full_data(
+    path: os.PathLike | str,
+    *,
+    arms: Sequence[str] = ARMS,
+    start_time_ns: Optional[int] = 0,
+    joint_names: Sequence[str] = WAM_JOINT_NAMES,
+) -> FullData:
     """Rebuild the ``FullData`` table from an MCAP demonstration.
 
     The time column is the first arm's stamps minus ``start_time_ns`` (None: minus the first
@@ -206,21 +228,18 @@ def mcap_to_full_data(path: os.PathLike | str, *, arms: Sequence[str] = ARMS,
         if qdd is None:
             qdd = np.gradient(qd, ts, axis=0)
         if not np.array_equal(stamps, base):
-            q, qd, qdd = (np.column_stack([np.interp(t, ts, a[:, j]) for j in range(DOF)])
-                          for a in (q, qd, qdd))
+            q, qd, qdd = (np.column_stack([np.interp(t, ts, a[:, j]) for j in range(DOF)]) for a in (q, qd, qdd))
         out.append((q, qd, qdd))
     (q1, qd1, qdd1), (q2, qd2, qdd2) = out
     return FullData(t, q1, q2, qd1, qd2, qdd1, qdd2)
 
 
-def convert_text_to_mcap(txt_path: os.PathLike | str, mcap_path: os.PathLike | str,
-                         **kwargs) -> Dict[str, int]:
+def convert_text_to_mcap(txt_path: os.PathLike | str, mcap_path: os.PathLike | str, **kwargs) -> Dict[str, int]:
     """``FullData.txt`` -> MCAP (keyword arguments as ``full_data_to_mcap``)."""
     return full_data_to_mcap(read_full_data(txt_path), mcap_path, **kwargs)
 
 
-def convert_mcap_to_text(mcap_path: os.PathLike | str, txt_path: os.PathLike | str,
-                         **kwargs) -> FullData:
+def convert_mcap_to_text(mcap_path: os.PathLike | str, txt_path: os.PathLike | str, **kwargs) -> FullData:
     """MCAP -> ``FullData.txt`` (keyword arguments as ``mcap_to_full_data``)."""
     data = mcap_to_full_data(mcap_path, **kwargs)
     write_full_data(txt_path, data)

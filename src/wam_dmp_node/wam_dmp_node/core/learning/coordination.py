@@ -25,12 +25,12 @@ def _principal_directions(
     """
     f = np.asarray(forcing, dtype=float)
     if f.ndim != 2:
-        raise ValueError(f"forcing must have shape (Nt, d), got {f.shape}")
+        raise ValueError(f'forcing must have shape (Nt, d), got {f.shape}')
     d = f.shape[1]
     if int(latent_dims) != latent_dims or not 1 <= latent_dims <= d:
-        raise ValueError(f"latent_dims must be an integer in [1, d={d}], got {latent_dims}")
+        raise ValueError(f'latent_dims must be an integer in [1, d={d}], got {latent_dims}')
     if not np.all(np.isfinite(f)):
-        raise ValueError("forcing contains non-finite values")
+        raise ValueError('forcing contains non-finite values')
     fbar = f.T
     if center:
         fbar = fbar - fbar.mean(axis=1, keepdims=True)
@@ -39,7 +39,7 @@ def _principal_directions(
         pivots = u[np.argmax(np.abs(u), axis=0), np.arange(u.shape[1])]
     else:
         if reference.shape != u.shape:
-            raise ValueError(f"reference must have shape {u.shape}, got {reference.shape}")
+            raise ValueError(f'reference must have shape {u.shape}, got {reference.shape}')
         pivots = np.sum(reference * u, axis=0)
     return u * np.where(pivots < 0.0, -1.0, 1.0)
 
@@ -59,7 +59,7 @@ def latent_weights(model: DmpModel, omega: np.ndarray, forcing: np.ndarray | Non
     omega = _check_omega(omega, model.num_dofs)
     f = model.forcing(model.theta0)[0] if forcing is None else np.asarray(forcing, dtype=float)
     if f.shape != (model.num_steps, model.num_dofs):
-        raise ValueError(f"forcing must have shape ({model.num_steps}, {model.num_dofs}), got {f.shape}")
+        raise ValueError(f'forcing must have shape ({model.num_steps}, {model.num_dofs}), got {f.shape}')
     z = f @ np.linalg.pinv(omega).T  # (Nt, r)
     w = np.linalg.lstsq(model.H, z, rcond=None)[0]  # (Nf, r)
     return w.T.ravel()
@@ -68,11 +68,11 @@ def latent_weights(model: DmpModel, omega: np.ndarray, forcing: np.ndarray | Non
 def _check_omega(omega: np.ndarray, num_dofs: int | None = None) -> np.ndarray:
     omega = np.asarray(omega, dtype=float)
     if omega.ndim != 2 or omega.shape[1] > omega.shape[0]:
-        raise ValueError(f"Omega must have shape (d, r) with r <= d, got {omega.shape}")
+        raise ValueError(f'Omega must have shape (d, r) with r <= d, got {omega.shape}')
     if num_dofs is not None and omega.shape[0] != num_dofs:
-        raise ValueError(f"Omega has {omega.shape[0]} rows for {num_dofs} joints")
+        raise ValueError(f'Omega has {omega.shape[0]} rows for {num_dofs} joints')
     if not np.all(np.isfinite(omega)):
-        raise ValueError("Omega contains non-finite values")
+        raise ValueError('Omega contains non-finite values')
     return omega
 
 
@@ -91,9 +91,9 @@ def reestimate(
     f = np.asarray(forcings, dtype=float)
     d = np.asarray(weights, dtype=float)
     if f.ndim != 3 or d.shape != (f.shape[0],):
-        raise ValueError(f"forcings (K, Nt, d) and weights (K,) mismatch: {f.shape}, {d.shape}")
+        raise ValueError(f'forcings (K, Nt, d) and weights (K,) mismatch: {f.shape}, {d.shape}')
     if not np.all(np.isfinite(d)) or np.any(d < 0.0) or d.sum() <= 0.0:
-        raise ValueError("weights must be finite, non-negative and not all zero")
+        raise ValueError('weights must be finite, non-negative and not all zero')
     keep = d > 0.0
     fw = np.tensordot(d[keep], f[keep], axes=1) / d[keep].sum()
     ref = None if reference is None else _check_omega(reference, f.shape[2])
@@ -104,7 +104,7 @@ def projection_matrix(omega_old: np.ndarray, omega_new: np.ndarray, num_basis: i
     """M = (Ω̂ᵀ Ω) ⊗ I_Nf, new → old latent weights (docs/design.md §6; exact for orthonormal Ω̂)."""
     omega_old, omega_new = _check_omega(omega_old), _check_omega(omega_new)
     if omega_old.shape != omega_new.shape:
-        raise ValueError(f"Omega shapes differ: {omega_old.shape} vs {omega_new.shape}")
+        raise ValueError(f'Omega shapes differ: {omega_old.shape} vs {omega_new.shape}')
     return np.kron(omega_old.T @ omega_new, np.eye(int(num_basis)))
 
 
@@ -115,7 +115,7 @@ def project(mean_hat: np.ndarray, cov_hat: np.ndarray, M: np.ndarray) -> tuple[n
     M = np.asarray(M, dtype=float)
     n = mean_hat.size
     if mean_hat.ndim != 1 or cov_hat.shape != (n, n) or M.shape[0] != n:
-        raise ValueError(f"shapes mismatch: mean {mean_hat.shape}, cov {cov_hat.shape}, M {M.shape}")
+        raise ValueError(f'shapes mismatch: mean {mean_hat.shape}, cov {cov_hat.shape}, M {M.shape}')
     m_pinv = np.linalg.pinv(M)
     mean = m_pinv @ mean_hat
     resid = M @ mean - mean_hat
@@ -132,14 +132,14 @@ class ExplorationSchedule:
 
     def __post_init__(self) -> None:
         if not np.isfinite(self.sigma_f_sq) or self.sigma_f_sq < 0.0:
-            raise ValueError(f"sigma_f_sq must be >= 0, got {self.sigma_f_sq}")
+            raise ValueError(f'sigma_f_sq must be >= 0, got {self.sigma_f_sq}')
         if not 0.0 < self.decay <= 1.0:
-            raise ValueError(f"decay must be in (0, 1], got {self.decay}")
+            raise ValueError(f'decay must be in (0, 1], got {self.decay}')
 
     def at(self, update_index: int) -> float:
         """σ_f² for update `update_index` (0-based)."""
         if int(update_index) != update_index or update_index < 0:
-            raise ValueError(f"update_index must be a non-negative integer, got {update_index}")
+            raise ValueError(f'update_index must be a non-negative integer, got {update_index}')
         return float(self.sigma_f_sq * self.decay ** int(update_index))
 
     def sample(self, rng: np.random.Generator, update_index: int, num_samples: int, num_params: int) -> np.ndarray:

@@ -12,6 +12,7 @@ from typing import Sequence
 
 import numpy as np
 from scipy.interpolate import CubicSpline, UnivariateSpline, make_interp_spline
+
 from wam_cell_description.motion import min_jerk
 
 # Relative tolerance on sample spacing for a demonstration to count as uniform.
@@ -20,7 +21,7 @@ _UNIFORM_RTOL = 1e-6
 
 def _default_joint_names(num_dofs: int) -> tuple[str, ...]:
     """Barrett wam_node naming (docs/design.md §3.1)."""
-    return tuple(f"wam_j{j + 1}" for j in range(num_dofs))
+    return tuple(f'wam_j{j + 1}' for j in range(num_dofs))
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,31 +37,31 @@ class Demonstration:
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float)
         if t.ndim != 1 or t.size < 2:
-            raise ValueError(f"t must be 1-D with at least 2 samples, got shape {t.shape}")
+            raise ValueError(f't must be 1-D with at least 2 samples, got shape {t.shape}')
         if not np.all(np.isfinite(t)):
-            raise ValueError("t contains non-finite values")
+            raise ValueError('t contains non-finite values')
         if np.any(np.diff(t) <= 0.0):
-            raise ValueError("t must be strictly increasing")
-        object.__setattr__(self, "t", t)
+            raise ValueError('t must be strictly increasing')
+        object.__setattr__(self, 't', t)
         shape = None
-        for name in ("positions", "velocities", "accelerations"):
+        for name in ('positions', 'velocities', 'accelerations'):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.ndim != 2 or arr.shape[0] != t.size or arr.shape[1] < 1:
-                raise ValueError(f"{name} must have shape (Nt={t.size}, d), got {arr.shape}")
+                raise ValueError(f'{name} must have shape (Nt={t.size}, d), got {arr.shape}')
             if shape is not None and arr.shape != shape:
-                raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
+                raise ValueError(f'{name} has shape {arr.shape}, expected {shape}')
             if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} contains non-finite values")
+                raise ValueError(f'{name} contains non-finite values')
             shape = arr.shape
             object.__setattr__(self, name, arr)
         names = tuple(self.joint_names)
         if len(names) != shape[1]:
-            raise ValueError(f"{len(names)} joint names for {shape[1]} joints")
+            raise ValueError(f'{len(names)} joint names for {shape[1]} joints')
         if not all(isinstance(n, str) and n for n in names):
-            raise ValueError("joint names must be non-empty strings")
+            raise ValueError('joint names must be non-empty strings')
         if len(set(names)) != len(names):
-            raise ValueError(f"joint names must be unique, got {names}")
-        object.__setattr__(self, "joint_names", names)
+            raise ValueError(f'joint names must be unique, got {names}')
+        object.__setattr__(self, 'joint_names', names)
 
     @property
     def num_steps(self) -> int:
@@ -92,7 +93,7 @@ def from_positions(
     t: Sequence[float] | np.ndarray,
     positions: np.ndarray,
     joint_names: Sequence[str] | None = None,
-    method: str = "spline",
+    method: str = 'spline',
     smoothing: float | None = None,
 ) -> Demonstration:
     """Demonstration from positions only; derivatives as in docs/design.md §4.1.
@@ -107,30 +108,30 @@ def from_positions(
     if y.ndim == 1:
         y = y[:, None]
     if t.ndim != 1 or y.ndim != 2 or y.shape[0] != t.size:
-        raise ValueError(f"positions must have shape (Nt={t.size}, d), got {y.shape}")
+        raise ValueError(f'positions must have shape (Nt={t.size}, d), got {y.shape}')
     if not np.all(np.isfinite(y)) or not np.all(np.isfinite(t)):
-        raise ValueError("t and positions must be finite")
+        raise ValueError('t and positions must be finite')
     if np.any(np.diff(t) <= 0.0):
-        raise ValueError("t must be strictly increasing")
+        raise ValueError('t must be strictly increasing')
     names = _default_joint_names(y.shape[1]) if joint_names is None else tuple(joint_names)
-    if method == "spline":
+    if method == 'spline':
         if smoothing is None:
             if t.size < 6:
-                raise ValueError("an interpolating quintic spline needs at least 6 samples")
+                raise ValueError('an interpolating quintic spline needs at least 6 samples')
             spline = make_interp_spline(t, y, k=5, axis=0)
             yd, ydd = spline(t, 1), spline(t, 2)
         else:
             if smoothing < 0.0:
-                raise ValueError(f"smoothing must be >= 0, got {smoothing}")
+                raise ValueError(f'smoothing must be >= 0, got {smoothing}')
             if t.size < 6:
-                raise ValueError("a quintic smoothing spline needs at least 6 samples")
+                raise ValueError('a quintic smoothing spline needs at least 6 samples')
             splines = [UnivariateSpline(t, y[:, j], k=5, s=smoothing) for j in range(y.shape[1])]
             y = np.column_stack([s(t) for s in splines])
             yd = np.column_stack([s.derivative(1)(t) for s in splines])
             ydd = np.column_stack([s.derivative(2)(t) for s in splines])
-    elif method == "central":
+    elif method == 'central':
         if t.size < 3:
-            raise ValueError("central differences need at least 3 samples")
+            raise ValueError('central differences need at least 3 samples')
         yd = np.gradient(y, t, axis=0, edge_order=2)
         ydd = np.gradient(yd, t, axis=0, edge_order=2)
     else:
@@ -145,16 +146,15 @@ def resample(demo: Demonstration, dt: float) -> Demonstration:
     spline, so recorded derivatives are kept rather than re-derived.
     """
     if not np.isfinite(dt) or dt <= 0.0:
-        raise ValueError(f"dt must be positive, got {dt}")
+        raise ValueError(f'dt must be positive, got {dt}')
     span = demo.t[-1] - demo.t[0]
     # The small slack keeps t_end when span is an exact multiple of dt.
     n = int(np.floor(span / dt + 1e-9)) + 1
     if n < 2:
-        raise ValueError(f"dt={dt} leaves fewer than 2 samples over {span} s")
+        raise ValueError(f'dt={dt} leaves fewer than 2 samples over {span} s')
     t_new = demo.t[0] + dt * np.arange(n)
     channels = [
-        CubicSpline(demo.t, arr, axis=0)(t_new)
-        for arr in (demo.positions, demo.velocities, demo.accelerations)
+        CubicSpline(demo.t, arr, axis=0)(t_new) for arr in (demo.positions, demo.velocities, demo.accelerations)
     ]
     return Demonstration(t_new, *channels, demo.joint_names)
 
@@ -176,14 +176,14 @@ def min_jerk_demonstration(
     y0 = np.atleast_1d(np.asarray(start, dtype=float))
     g = np.atleast_1d(np.asarray(goal, dtype=float))
     if y0.ndim != 1 or y0.shape != g.shape:
-        raise ValueError(f"start and goal must be 1-D of equal length, got {y0.shape}, {g.shape}")
+        raise ValueError(f'start and goal must be 1-D of equal length, got {y0.shape}, {g.shape}')
     if not (np.all(np.isfinite(y0)) and np.all(np.isfinite(g))):
-        raise ValueError("start and goal must be finite")
+        raise ValueError('start and goal must be finite')
     if not (dt > 0.0 and duration > 0.0):
-        raise ValueError(f"duration and dt must be positive, got {duration}, {dt}")
+        raise ValueError(f'duration and dt must be positive, got {duration}, {dt}')
     num_steps = int(round(duration / dt))
     if num_steps < 3 or not np.isclose(num_steps * dt, duration, rtol=1e-9):
-        raise ValueError(f"duration/dt must be an integer >= 3, got {duration}/{dt}")
+        raise ValueError(f'duration/dt must be an integer >= 3, got {duration}/{dt}')
     t = dt * np.arange(num_steps)
     motion_time = (num_steps - 1) * dt
     s = (t / motion_time)[:, None]

@@ -31,13 +31,13 @@ class DmpConfig:
 
     def __post_init__(self) -> None:
         if int(self.num_basis) != self.num_basis or self.num_basis < 2:
-            raise ValueError(f"num_basis must be an integer >= 2, got {self.num_basis}")
-        for name in ("alpha_z", "beta_z", "alpha_x"):
+            raise ValueError(f'num_basis must be an integer >= 2, got {self.num_basis}')
+        for name in ('alpha_z', 'beta_z', 'alpha_x'):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0.0:
-                raise ValueError(f"{name} must be positive, got {value}")
+                raise ValueError(f'{name} must be positive, got {value}')
         if not np.isfinite(self.regularization) or self.regularization < 0.0:
-            raise ValueError(f"regularization must be >= 0, got {self.regularization}")
+            raise ValueError(f'regularization must be >= 0, got {self.regularization}')
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,7 +57,7 @@ def basis_matrix(num_steps: int, dt: float, tau: float, config: DmpConfig) -> np
     (the corrected (32) of docs/design.md §4.6).
     """
     if num_steps < 1 or not (dt > 0.0 and tau > 0.0):
-        raise ValueError(f"need num_steps >= 1, dt > 0, tau > 0; got {num_steps}, {dt}, {tau}")
+        raise ValueError(f'need num_steps >= 1, dt > 0, tau > 0; got {num_steps}, {dt}, {tau}')
     nf = config.num_basis
     x = np.exp(-config.alpha_x * dt * np.arange(num_steps) / tau)
     centers = np.exp(-config.alpha_x * np.arange(1, nf + 1) / (nf + 1))
@@ -73,9 +73,9 @@ def regularized_pinv(H: np.ndarray, lam: float) -> np.ndarray:
     """A = Σ_k s_k/(s_k² + λ²) v_k u_kᵀ, the Tikhonov pseudo-inverse (docs/design.md §4.3, `pesos`)."""
     H = np.asarray(H, dtype=float)
     if H.ndim != 2:
-        raise ValueError(f"H must be 2-D, got shape {H.shape}")
+        raise ValueError(f'H must be 2-D, got shape {H.shape}')
     if not np.isfinite(lam) or lam < 0.0:
-        raise ValueError(f"lam must be >= 0, got {lam}")
+        raise ValueError(f'lam must be >= 0, got {lam}')
     u, s, vt = np.linalg.svd(H, full_matrices=False)
     denom = s**2 + lam**2
     gain = np.divide(s, denom, out=np.zeros_like(s), where=denom > 0.0)
@@ -83,8 +83,14 @@ def regularized_pinv(H: np.ndarray, lam: float) -> np.ndarray:
 
 
 def _euler_steps(
-    y0: np.ndarray, yd0: np.ndarray, ydd0: np.ndarray, goal: np.ndarray,
-    forcing: np.ndarray, tau: float, dt: float, config: DmpConfig,
+    y0: np.ndarray,
+    yd0: np.ndarray,
+    ydd0: np.ndarray,
+    goal: np.ndarray,
+    forcing: np.ndarray,
+    tau: float,
+    dt: float,
+    config: DmpConfig,
 ) -> Rollouts:
     """docs/design.md §4.4 on a batch (K, Nt, d); used to build the model's impulse response."""
     k, nt, d = forcing.shape
@@ -119,7 +125,7 @@ class DmpModel:
     H: np.ndarray
     theta0: np.ndarray
     target_forcing: np.ndarray
-    fit_rms: float = float("nan")
+    fit_rms: float = float('nan')
     # Impulse response of docs/design.md §4.4: state_i = free_i + Σ_m L[i, m] f_m per joint.
     _free: Rollouts = field(init=False, repr=False)
     _impulse: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False)
@@ -128,16 +134,24 @@ class DmpModel:
     def __post_init__(self) -> None:
         nt, d = self.num_steps, self.num_dofs
         free = _euler_steps(
-            self.y0, self.start_velocity, self.start_acceleration, self.goal,
-            np.zeros((1, nt, d)), self.tau, self.dt, self.config,
+            self.y0,
+            self.start_velocity,
+            self.start_acceleration,
+            self.goal,
+            np.zeros((1, nt, d)),
+            self.tau,
+            self.dt,
+            self.config,
         )
         zero = np.zeros(1)
         unit = _euler_steps(zero, zero, zero, zero, np.eye(nt)[:, :, None], self.tau, self.dt, self.config)
         # unit.positions[m, i, 0] is the response at step i to a unit f_m.
-        impulse = tuple(np.ascontiguousarray(a[:, :, 0].T) for a in (unit.positions, unit.velocities, unit.accelerations))
-        object.__setattr__(self, "_free", Rollouts(free.positions[0], free.velocities[0], free.accelerations[0]))
-        object.__setattr__(self, "_impulse", impulse)
-        object.__setattr__(self, "_basis_response", tuple(L @ self.H for L in impulse))
+        impulse = tuple(
+            np.ascontiguousarray(a[:, :, 0].T) for a in (unit.positions, unit.velocities, unit.accelerations)
+        )
+        object.__setattr__(self, '_free', Rollouts(free.positions[0], free.velocities[0], free.accelerations[0]))
+        object.__setattr__(self, '_impulse', impulse)
+        object.__setattr__(self, '_basis_response', tuple(L @ self.H for L in impulse))
 
     @property
     def num_dofs(self) -> int:
@@ -167,7 +181,7 @@ class DmpModel:
         if theta.ndim == 1:
             theta = theta[None, :]
         if theta.ndim != 2 or theta.shape[1] != self.num_params:
-            raise ValueError(f"theta must have shape (K, {self.num_params}) or ({self.num_params},), got {theta.shape}")
+            raise ValueError(f'theta must have shape (K, {self.num_params}) or ({self.num_params},), got {theta.shape}')
         k, nf = theta.shape[0], self.config.num_basis
         w = theta.reshape(k, self.num_dofs, nf).transpose(2, 0, 1) * self.amplitude
         return w.reshape(nf, k * self.num_dofs)
@@ -190,7 +204,7 @@ class DmpModel:
         if f.ndim == 2:
             f = f[None]
         if f.ndim != 3 or f.shape[1:] != (self.num_steps, self.num_dofs):
-            raise ValueError(f"forcing must have shape (K, {self.num_steps}, {self.num_dofs}), got {f.shape}")
+            raise ValueError(f'forcing must have shape (K, {self.num_steps}, {self.num_dofs}), got {f.shape}')
         cols = f.transpose(1, 0, 2).reshape(self.num_steps, -1)
         free = (self._free.positions, self._free.velocities, self._free.accelerations)
         return Rollouts(*(self._batch(L @ cols) + base for base, L in zip(free, self._impulse)))
@@ -205,18 +219,16 @@ class DmpModel:
 def target_forcing(demo: Demonstration, tau: float, config: DmpConfig) -> np.ndarray:
     """f_i = τ²ÿ_i − α_z(β_z(g − y_i) − τẏ_i), g = last demo position (docs/design.md §4.2), (Nt, d)."""
     g = demo.positions[-1]
-    return tau**2 * demo.accelerations - config.alpha_z * (
-        config.beta_z * (g - demo.positions) - tau * demo.velocities
-    )
+    return tau**2 * demo.accelerations - config.alpha_z * (config.beta_z * (g - demo.positions) - tau * demo.velocities)
 
 
 def fit_dmp(demo: Demonstration, config: DmpConfig | None = None) -> DmpModel:
     """Fit W = A F with A the Tikhonov pseudo-inverse of H (docs/design.md §4.3, thesis `pesos`)."""
     config = DmpConfig() if config is None else config
     if not demo.is_uniform:
-        raise ValueError("demonstration samples are not equally spaced; resample() it first")
+        raise ValueError('demonstration samples are not equally spaced; resample() it first')
     if demo.num_steps < 3:
-        raise ValueError(f"need at least 3 samples to fit a DMP, got {demo.num_steps}")
+        raise ValueError(f'need at least 3 samples to fit a DMP, got {demo.num_steps}')
     dt, tau = demo.dt, demo.duration
     y0, g = demo.positions[0], demo.positions[-1]
     f_target = target_forcing(demo, tau, config)
@@ -226,16 +238,24 @@ def fit_dmp(demo: Demonstration, config: DmpConfig | None = None) -> DmpModel:
         bad = np.flatnonzero(np.abs(amp) < _MIN_AMPLITUDE)
         if bad.size:
             names = [demo.joint_names[j] for j in bad]
-            raise ValueError(f"amplitude_scaling needs g != y0; joints {names} have |g - y0| < {_MIN_AMPLITUDE}")
+            raise ValueError(f'amplitude_scaling needs g != y0; joints {names} have |g - y0| < {_MIN_AMPLITUDE}')
         f = f_target / amp
     H = basis_matrix(demo.num_steps, dt, tau, config)
     w = regularized_pinv(H, config.regularization) @ f  # (Nf, d)
     model = DmpModel(
-        config=config, y0=y0.copy(), start_velocity=demo.velocities[0].copy(),
-        start_acceleration=demo.accelerations[0].copy(), goal=g.copy(), tau=tau, dt=dt,
-        num_steps=demo.num_steps, joint_names=demo.joint_names, H=H,
-        theta0=w.T.ravel(), target_forcing=f_target,
+        config=config,
+        y0=y0.copy(),
+        start_velocity=demo.velocities[0].copy(),
+        start_acceleration=demo.accelerations[0].copy(),
+        goal=g.copy(),
+        tau=tau,
+        dt=dt,
+        num_steps=demo.num_steps,
+        joint_names=demo.joint_names,
+        H=H,
+        theta0=w.T.ravel(),
+        target_forcing=f_target,
     )
     refit = model.integrate(model.theta0).positions[0]
-    object.__setattr__(model, "fit_rms", float(np.sqrt(np.mean((refit - demo.positions) ** 2))))
+    object.__setattr__(model, 'fit_rms', float(np.sqrt(np.mean((refit - demo.positions) ** 2))))
     return model

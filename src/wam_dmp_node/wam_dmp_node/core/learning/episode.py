@@ -28,8 +28,8 @@ from wam_dmp_node.core.learning.policy import GaussianPolicy, repair_spd, reps_w
 from wam_dmp_node.core.learning.symmetry import FollowerMap, choose_variety, fit_all
 from wam_dmp_node.core.learning.tasks import ARMS, Task, get_task
 
-ALGORITHMS = ("reps", "wmlps")
-REDUCTIONS = ("none", "coordination", "symmetry")
+ALGORITHMS = ('reps', 'wmlps')
+REDUCTIONS = ('none', 'coordination', 'symmetry')
 ARM_DOFS = 7
 STATE_VERSION = 1
 MIN_EIGENVALUE = 1e-8  # covariance floor after the projection (47), as the policy update's (docs/design.md §5.1)
@@ -48,9 +48,9 @@ class EpisodeConfig:
     of the searched weights: full or latent default depending on reduction.
     """
 
-    task: str = "via_point"
-    algorithm: str = "reps"
-    reduction: str = "none"
+    task: str = 'via_point'
+    algorithm: str = 'reps'
+    reduction: str = 'none'
     latent_dims: int = 0
     num_updates: int = 0
     rollouts_per_update: int = 0
@@ -62,37 +62,37 @@ class EpisodeConfig:
     regularization: float | None = None
     center_forcing: bool | None = None
     wmlps_beta: float = 0.0
-    leader: str = "left"
+    leader: str = 'left'
     seed: int = 0
     task_params: Mapping[str, Any] = field(default_factory=dict)
 
-    def resolve(self, task: Task) -> "EpisodeConfig":
+    def resolve(self, task: Task) -> 'EpisodeConfig':
         """Fill defaults from ``task`` and validate (ValueError on bad values)."""
         if self.algorithm not in ALGORITHMS:
-            raise ValueError(f"unknown algorithm {self.algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+            raise ValueError(f'unknown algorithm {self.algorithm!r}; choose one of {", ".join(ALGORITHMS)}')
         if self.reduction not in REDUCTIONS:
-            raise ValueError(f"unknown reduction {self.reduction!r}; choose one of {', '.join(REDUCTIONS)}")
+            raise ValueError(f'unknown reduction {self.reduction!r}; choose one of {", ".join(REDUCTIONS)}')
         if self.leader not in ARMS:
-            raise ValueError(f"leader must be one of {ARMS}, got {self.leader!r}")
-        for name in ("latent_dims", "num_updates", "rollouts_per_update", "num_basis", "seed"):
+            raise ValueError(f'leader must be one of {ARMS}, got {self.leader!r}')
+        for name in ('latent_dims', 'num_updates', 'rollouts_per_update', 'num_basis', 'seed'):
             value = getattr(self, name)
             if int(value) != value or value < 0:
-                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
-        for name in ("epsilon", "sigma0_sq", "wmlps_beta"):
+                raise ValueError(f'{name} must be a non-negative integer, got {value!r}')
+        for name in ('epsilon', 'sigma0_sq', 'wmlps_beta'):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
-                raise ValueError(f"{name} must be finite and >= 0 (0 = task default), got {value!r}")
+                raise ValueError(f'{name} must be finite and >= 0 (0 = task default), got {value!r}')
         d = task.defaults
-        if self.reduction == "symmetry":
+        if self.reduction == 'symmetry':
             if task.arms != ARMS:
-                raise ValueError(f"symmetric learning needs a two-arm task; {task.name!r} uses {task.arms}")
+                raise ValueError(f'symmetric learning needs a two-arm task; {task.name!r} uses {task.arms}')
             dofs, latent_default = ARM_DOFS, d.leader_latent_dims
         else:
             dofs, latent_default = ARM_DOFS * len(task.learners), d.latent_dims
-        latent = int(self.latent_dims or latent_default) if self.reduction != "none" else 0
-        if self.reduction != "none" and latent > dofs:
-            raise ValueError(f"latent_dims {latent} exceeds the {dofs} learned joints of {task.name!r}")
-        full = self.reduction == "none"
+        latent = int(self.latent_dims or latent_default) if self.reduction != 'none' else 0
+        if self.reduction != 'none' and latent > dofs:
+            raise ValueError(f'latent_dims {latent} exceeds the {dofs} learned joints of {task.name!r}')
+        full = self.reduction == 'none'
         sigma0 = self.sigma0_sq or (d.sigma0_sq_full if full else d.sigma0_sq_latent)
         resolved = dataclasses.replace(
             self,
@@ -111,24 +111,24 @@ class EpisodeConfig:
             task_params={k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()},
         )
         if resolved.rollouts_per_update < 2:
-            raise ValueError(f"rollouts_per_update must be >= 2, got {resolved.rollouts_per_update}")
+            raise ValueError(f'rollouts_per_update must be >= 2, got {resolved.rollouts_per_update}')
         if resolved.sigma_f_sq < 0 or not 0 < resolved.sigma_f_decay <= 1:
-            raise ValueError("sigma_f_sq must be >= 0 and sigma_f_decay in (0, 1]")
+            raise ValueError('sigma_f_sq must be >= 0 and sigma_f_decay in (0, 1]')
         if resolved.regularization < 0:
-            raise ValueError(f"regularization must be >= 0, got {resolved.regularization}")
+            raise ValueError(f'regularization must be >= 0, got {resolved.regularization}')
         return resolved
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form (for checkpoints and result files)."""
         out = dataclasses.asdict(self)
-        out["task_params"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()}
+        out['task_params'] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()}
         return out
 
     @property
     def method(self) -> str:
         """Short label, e.g. 'reps+coordination(r=2)'."""
-        label = self.algorithm if self.reduction == "none" else f"{self.algorithm}+{self.reduction}"
-        return f"{label}(r={self.latent_dims})" if self.latent_dims else label
+        label = self.algorithm if self.reduction == 'none' else f'{self.algorithm}+{self.reduction}'
+        return f'{label}(r={self.latent_dims})' if self.latent_dims else label
 
 
 @dataclass(frozen=True)
@@ -168,7 +168,7 @@ def _stack(demos: list[Demonstration], names: list[str]) -> Demonstration:
 def _finite_stats(values: np.ndarray) -> tuple[float, float, float]:
     ok = values[np.isfinite(values)]
     if ok.size == 0:
-        return float("nan"), float("nan"), float("nan")
+        return float('nan'), float('nan'), float('nan')
     return float(ok.mean()), float(ok.std()), float(ok.max())
 
 
@@ -181,8 +181,12 @@ class Episode:
     kinematic backend). The reward of the mean goes through it as well.
     """
 
-    def __init__(self, config: EpisodeConfig, demonstrations: Mapping[str, Demonstration] | None = None,
-                 execute: Executor | None = None) -> None:
+    def __init__(
+        self,
+        config: EpisodeConfig,
+        demonstrations: Mapping[str, Demonstration] | None = None,
+        execute: Executor | None = None,
+    ) -> None:
         self.task = get_task(config.task, **dict(config.task_params))
         self.config = config.resolve(self.task)
         self.execute = execute
@@ -190,26 +194,32 @@ class Episode:
         demos = dict(self.task.demonstrations() if demonstrations is None else demonstrations)
         self._check_demos(demos)
         self.demonstrations = {arm: demos[arm] for arm in self.task.arms}
-        if cfg.reduction == "symmetry":
+        if cfg.reduction == 'symmetry':
             self.learners: tuple[str, ...] = (cfg.leader,)
             self.follower: str | None = next(a for a in ARMS if a != cfg.leader)
         else:
             self.learners, self.follower = self.task.learners, None
         self.replayed = tuple(a for a in self.task.arms if a not in self.learners and a != self.follower)
-        names = [f"{arm}/{n}" for arm in self.learners for n in self.demonstrations[arm].joint_names]
+        names = [f'{arm}/{n}' for arm in self.learners for n in self.demonstrations[arm].joint_names]
         d = self.task.defaults
-        dmp_config = DmpConfig(num_basis=cfg.num_basis, alpha_z=d.alpha_z, beta_z=d.beta_z,
-                               alpha_x=d.alpha_x, regularization=cfg.regularization)
+        dmp_config = DmpConfig(
+            num_basis=cfg.num_basis,
+            alpha_z=d.alpha_z,
+            beta_z=d.beta_z,
+            alpha_x=d.alpha_x,
+            regularization=cfg.regularization,
+        )
         self.model = fit_dmp(_stack([self.demonstrations[a] for a in self.learners], names), dmp_config)
         self.follower_map: FollowerMap | None = None
         if self.follower is not None:
             self.follower_map = self._follower_map()
-        if cfg.reduction == "none":
+        if cfg.reduction == 'none':
             self.omega: np.ndarray | None = None
             mean0 = self.model.theta0
         else:
-            self.omega = coordination.init_coordination(self.model.target_forcing, cfg.latent_dims,
-                                                        center=cfg.center_forcing)
+            self.omega = coordination.init_coordination(
+                self.model.target_forcing, cfg.latent_dims, center=cfg.center_forcing
+            )
             mean0 = coordination.latent_weights(self.model, self.omega)
         self.policy = GaussianPolicy.isotropic(mean0, cfg.sigma0_sq)
         self.schedule = coordination.ExplorationSchedule(cfg.sigma_f_sq, cfg.sigma_f_decay)
@@ -226,12 +236,12 @@ class Episode:
     def _check_demos(self, demos: Mapping[str, Demonstration]) -> None:
         missing = [a for a in self.task.arms if a not in demos]
         if missing:
-            raise ValueError(f"task {self.task.name!r} needs demonstrations for arms {missing}")
+            raise ValueError(f'task {self.task.name!r} needs demonstrations for arms {missing}')
         first = demos[self.task.arms[0]]
         for arm in self.task.arms:
             demo = demos[arm]
             if demo.num_dofs != ARM_DOFS:
-                raise ValueError(f"the {arm} demonstration has {demo.num_dofs} joints, expected {ARM_DOFS}")
+                raise ValueError(f'the {arm} demonstration has {demo.num_dofs} joints, expected {ARM_DOFS}')
             if demo.t.shape != first.t.shape or not np.allclose(demo.t, first.t):
                 raise ValueError("both arms' demonstrations must share one time grid; resample them first")
 
@@ -244,14 +254,17 @@ class Episode:
         variety = choose_variety(fits, tolerance=tol)
         if variety is None:
             best = min(fits.values(), key=lambda v: v.rms)
-            raise ValueError(f"the demonstration is not symmetric: best fit {best.kind} has RMS "
-                             f"{best.rms:.4f} m > tolerance {tol} m")
+            raise ValueError(
+                f'the demonstration is not symmetric: best fit {best.kind} has RMS {best.rms:.4f} m > tolerance {tol} m'
+            )
         self.variety = variety
         return FollowerMap(variety, self.task.cell, self.demonstrations[follower].positions, leader=leader)
 
     def _demo_trajectories(self) -> Trajectories:
-        return {a: Rollouts(d.positions[None], d.velocities[None], d.accelerations[None])
-                for a, d in self.demonstrations.items()}
+        return {
+            a: Rollouts(d.positions[None], d.velocities[None], d.accelerations[None])
+            for a, d in self.demonstrations.items()
+        }
 
     # -- rollouts -----------------------------------------------------------
 
@@ -272,12 +285,14 @@ class Episode:
         out: Trajectories = {}
         for i, arm in enumerate(self.learners):
             cols = slice(i * ARM_DOFS, (i + 1) * ARM_DOFS)
-            out[arm] = Rollouts(planned.positions[..., cols], planned.velocities[..., cols],
-                                planned.accelerations[..., cols])
+            out[arm] = Rollouts(
+                planned.positions[..., cols], planned.velocities[..., cols], planned.accelerations[..., cols]
+            )
         for arm in self.replayed:
             demo = self.demonstrations[arm]
-            out[arm] = Rollouts(*(np.broadcast_to(a, (k,) + a.shape)
-                                  for a in (demo.positions, demo.velocities, demo.accelerations)))
+            out[arm] = Rollouts(
+                *(np.broadcast_to(a, (k,) + a.shape) for a in (demo.positions, demo.velocities, demo.accelerations))
+            )
         valid = np.ones(k, dtype=bool)
         if self.follower is not None:
             q, valid = self.follower_map.derive(out[self.config.leader].positions)
@@ -285,8 +300,11 @@ class Episode:
         return out, np.asarray(valid, dtype=bool)
 
     def _follower_rollouts(self, q: np.ndarray) -> Rollouts:
-        """Follower velocities/accelerations by backward differences, the relation the DMP integration
-        (docs/design.md §4.4) itself satisfies, so the exact joint map reproduces the mirrored derivatives."""
+        """Follower velocities/accelerations by backward differences.
+
+        That is the relation the DMP integration (docs/design.md §4.4) itself satisfies, so the
+        exact joint map reproduces the mirrored derivatives.
+        """
         demo = self.demonstrations[self.follower]
         dt = self.model.dt
         vel = np.empty_like(q)
@@ -304,8 +322,10 @@ class Episode:
         if not valid.any():
             return rewards, valid
         if not valid.all():
-            trajectories = {a: Rollouts(r.positions[valid], r.velocities[valid], r.accelerations[valid])
-                            for a, r in trajectories.items()}
+            trajectories = {
+                a: Rollouts(r.positions[valid], r.velocities[valid], r.accelerations[valid])
+                for a, r in trajectories.items()
+            }
         if self.execute is not None:
             trajectories = dict(self.execute(trajectories))
         rewards[valid] = self.task.reward(trajectories)
@@ -344,15 +364,16 @@ class Episode:
             xi = self.schedule.sample(self.rng, k, n, self.model.num_params)
         weights_full = self._full_weights(theta, xi)
         rewards, valid = self._rewards(self.model.integrate(weights_full))
-        if cfg.algorithm == "reps":
+        if cfg.algorithm == 'reps':
             weights, info = reps_weights(rewards, cfg.epsilon)
         else:
             weights, info = wmlps_weights(rewards, cfg.wmlps_beta)
         updated = self.policy.update(theta, weights)
         if self.omega is not None and updated is not self.policy:
             forcing = self.model.forcing(weights_full)
-            omega = coordination.reestimate(forcing, weights, cfg.latent_dims, center=cfg.center_forcing,
-                                            reference=self.omega)
+            omega = coordination.reestimate(
+                forcing, weights, cfg.latent_dims, center=cfg.center_forcing, reference=self.omega
+            )
             m = coordination.projection_matrix(self.omega, omega, cfg.num_basis)
             mean, cov = coordination.project(updated.mean, updated.cov, m)
             updated = GaussianPolicy(mean, repair_spd(cov, MIN_EIGENVALUE))
@@ -363,16 +384,25 @@ class Episode:
         self._elapsed += time.perf_counter() - start
         s_mean, s_std, s_best = _finite_stats(rewards)
         record = UpdateRecord(
-            update=k + 1, rollouts=(k + 1) * n, mean_reward=mean_reward, sample_mean=s_mean,
-            sample_std=s_std, sample_best=s_best, eta=float(info.eta), kl=float(info.kl),
-            ess=float(info.ess), eta_at_bound=bool(info.eta_at_bound), num_valid=int(info.num_valid),
+            update=k + 1,
+            rollouts=(k + 1) * n,
+            mean_reward=mean_reward,
+            sample_mean=s_mean,
+            sample_std=s_std,
+            sample_best=s_best,
+            eta=float(info.eta),
+            kl=float(info.kl),
+            ess=float(info.ess),
+            eta_at_bound=bool(info.eta_at_bound),
+            num_valid=int(info.num_valid),
             elapsed=self._elapsed,
         )
         self.records.append(record)
         return record
 
-    def run(self, progress: Callable[[UpdateRecord], None] | None = None,
-            should_stop: Callable[[], bool] | None = None) -> list[UpdateRecord]:
+    def run(
+        self, progress: Callable[[UpdateRecord], None] | None = None, should_stop: Callable[[], bool] | None = None
+    ) -> list[UpdateRecord]:
         """Step until num_updates (continuing after a resume) or until should_stop() is true."""
         while not self.done:
             if should_stop is not None and should_stop():
@@ -387,43 +417,56 @@ class Episode:
     def state_dict(self) -> dict[str, Any]:
         """Everything a bit-identical resume needs: config, demos, mu, Sigma, Omega, RNG state, records."""
         return {
-            "version": STATE_VERSION,
-            "config": self.config.to_dict(),
-            "demonstrations": {a: {"t": d.t.copy(), "positions": d.positions.copy(),
-                                   "velocities": d.velocities.copy(), "accelerations": d.accelerations.copy(),
-                                   "joint_names": list(d.joint_names)}
-                               for a, d in self.demonstrations.items()},
-            "mean": self.policy.mean.copy(),
-            "cov": self.policy.cov.copy(),
-            "omega": None if self.omega is None else self.omega.copy(),
-            "rng": self.rng.bit_generator.state,
-            "records": [r.to_dict() for r in self.records],
-            "elapsed": self._elapsed,
+            'version': STATE_VERSION,
+            'config': self.config.to_dict(),
+            'demonstrations': {
+                a: {
+                    't': d.t.copy(),
+                    'positions': d.positions.copy(),
+                    'velocities': d.velocities.copy(),
+                    'accelerations': d.accelerations.copy(),
+                    'joint_names': list(d.joint_names),
+                }
+                for a, d in self.demonstrations.items()
+            },
+            'mean': self.policy.mean.copy(),
+            'cov': self.policy.cov.copy(),
+            'omega': None if self.omega is None else self.omega.copy(),
+            'rng': self.rng.bit_generator.state,
+            'records': [r.to_dict() for r in self.records],
+            'elapsed': self._elapsed,
         }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore a state_dict() of an episode with the same configuration."""
-        if state.get("version") != STATE_VERSION:
-            raise ValueError(f"unsupported checkpoint version {state.get('version')!r}")
-        saved = EpisodeConfig(**state["config"]).resolve(self.task)
+        if state.get('version') != STATE_VERSION:
+            raise ValueError(f'unsupported checkpoint version {state.get("version")!r}')
+        saved = EpisodeConfig(**state['config']).resolve(self.task)
         if saved != self.config:
-            raise ValueError("checkpoint was written by an episode with a different configuration")
-        mean = np.asarray(state["mean"], dtype=float)
+            raise ValueError('checkpoint was written by an episode with a different configuration')
+        mean = np.asarray(state['mean'], dtype=float)
         if mean.shape != self.policy.mean.shape:
-            raise ValueError(f"checkpoint mean has shape {mean.shape}, expected {self.policy.mean.shape}")
-        self.policy = GaussianPolicy(mean, np.asarray(state["cov"], dtype=float))
-        self.omega = None if state["omega"] is None else np.asarray(state["omega"], dtype=float)
-        self.rng.bit_generator.state = state["rng"]
-        self.records = [UpdateRecord(**r) for r in state["records"]]
-        self._elapsed = float(state["elapsed"])
+            raise ValueError(f'checkpoint mean has shape {mean.shape}, expected {self.policy.mean.shape}')
+        self.policy = GaussianPolicy(mean, np.asarray(state['cov'], dtype=float))
+        self.omega = None if state['omega'] is None else np.asarray(state['omega'], dtype=float)
+        self.rng.bit_generator.state = state['rng']
+        self.records = [UpdateRecord(**r) for r in state['records']]
+        self._elapsed = float(state['elapsed'])
 
     @classmethod
-    def from_state(cls, state: Mapping[str, Any], execute: Executor | None = None) -> "Episode":
+    def from_state(cls, state: Mapping[str, Any], execute: Executor | None = None) -> 'Episode':
         """Rebuild an episode (with its stored demonstrations) and restore its state."""
-        demos = {a: Demonstration(np.asarray(d["t"]), np.asarray(d["positions"]), np.asarray(d["velocities"]),
-                                  np.asarray(d["accelerations"]), list(d["joint_names"]))
-                 for a, d in state["demonstrations"].items()}
-        episode = cls(EpisodeConfig(**state["config"]), demonstrations=demos, execute=execute)
+        demos = {
+            a: Demonstration(
+                np.asarray(d['t']),
+                np.asarray(d['positions']),
+                np.asarray(d['velocities']),
+                np.asarray(d['accelerations']),
+                list(d['joint_names']),
+            )
+            for a, d in state['demonstrations'].items()
+        }
+        episode = cls(EpisodeConfig(**state['config']), demonstrations=demos, execute=execute)
         episode.load_state_dict(state)
         return episode
 
@@ -431,16 +474,16 @@ class Episode:
         """Write state_dict() to an .npz (arrays exact; the rest as JSON), atomically."""
         path = Path(path)
         state = self.state_dict()
-        arrays = {"mean": state["mean"], "cov": state["cov"]}
-        if state["omega"] is not None:
-            arrays["omega"] = state["omega"]
-        for arm, demo in state["demonstrations"].items():
-            for key in ("t", "positions", "velocities", "accelerations"):
-                arrays[f"demo/{arm}/{key}"] = demo[key]
-        meta = {k: state[k] for k in ("version", "config", "rng", "records", "elapsed")}
-        meta["joint_names"] = {a: d["joint_names"] for a, d in state["demonstrations"].items()}
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
+        arrays = {'mean': state['mean'], 'cov': state['cov']}
+        if state['omega'] is not None:
+            arrays['omega'] = state['omega']
+        for arm, demo in state['demonstrations'].items():
+            for key in ('t', 'positions', 'velocities', 'accelerations'):
+                arrays[f'demo/{arm}/{key}'] = demo[key]
+        meta = {k: state[k] for k in ('version', 'config', 'rng', 'records', 'elapsed')}
+        meta['joint_names'] = {a: d['joint_names'] for a, d in state['demonstrations'].items()}
+        tmp = path.with_name(path.name + '.tmp')
+        with open(tmp, 'wb') as fh:
             np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
         tmp.replace(path)
         return path
@@ -449,10 +492,17 @@ class Episode:
 def load_checkpoint(path: str | Path, execute: Executor | None = None) -> Episode:
     """Resume an episode from `Episode.save_checkpoint`."""
     with np.load(Path(path), allow_pickle=False) as data:
-        meta = json.loads(str(data["meta"]))
-        demos = {arm: {key: data[f"demo/{arm}/{key}"] for key in ("t", "positions", "velocities", "accelerations")}
-                 | {"joint_names": names} for arm, names in meta["joint_names"].items()}
-        state = {**{k: meta[k] for k in ("version", "config", "rng", "records", "elapsed")},
-                 "demonstrations": demos, "mean": data["mean"], "cov": data["cov"],
-                 "omega": data["omega"] if "omega" in data.files else None}
+        meta = json.loads(str(data['meta']))
+        demos = {
+            arm: {key: data[f'demo/{arm}/{key}'] for key in ('t', 'positions', 'velocities', 'accelerations')}
+            | {'joint_names': names}
+            for arm, names in meta['joint_names'].items()
+        }
+        state = {
+            **{k: meta[k] for k in ('version', 'config', 'rng', 'records', 'elapsed')},
+            'demonstrations': demos,
+            'mean': data['mean'],
+            'cov': data['cov'],
+            'omega': data['omega'] if 'omega' in data.files else None,
+        }
     return Episode.from_state(state, execute=execute)

@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from wam_dmp_node.core.learning.dmp import DmpConfig, DmpModel, Rollouts, basis_matrix, fit_dmp
 from wam_dmp_node.core.learning.demonstration import Demonstration
+from wam_dmp_node.core.learning.dmp import DmpConfig, DmpModel, Rollouts, basis_matrix, fit_dmp
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,8 +62,9 @@ class DmpParameterSet:
         weights = np.asarray(self.weights, dtype=float).reshape(-1)
         expected = columns * self.config.num_basis
         if weights.size != expected:
-            raise ValueError(f'expected {expected} weights ({columns} x {self.config.num_basis} basis), '
-                             f'got {weights.size}')
+            raise ValueError(
+                f'expected {expected} weights ({columns} x {self.config.num_basis} basis), got {weights.size}'
+            )
         object.__setattr__(self, 'weights', weights)
         for name in ('weights', 'start', 'goal', 'start_velocity'):
             if not np.all(np.isfinite(getattr(self, name))):
@@ -88,11 +89,19 @@ class DmpParameterSet:
         """The DmpModel that integrates this parameter set."""
         d, nt = len(self.joint_names), self.num_steps
         return DmpModel(
-            config=self.config, y0=self.start, start_velocity=self.start_velocity,
-            start_acceleration=np.zeros(d), goal=self.goal, tau=float(self.duration),
-            dt=float(self.dt), num_steps=nt, joint_names=self.joint_names,
+            config=self.config,
+            y0=self.start,
+            start_velocity=self.start_velocity,
+            start_acceleration=np.zeros(d),
+            goal=self.goal,
+            tau=float(self.duration),
+            dt=float(self.dt),
+            num_steps=nt,
+            joint_names=self.joint_names,
             H=basis_matrix(nt, self.dt, self.duration, self.config),
-            theta0=self.joint_weights, target_forcing=np.zeros((nt, d)))
+            theta0=self.joint_weights,
+            target_forcing=np.zeros((nt, d)),
+        )
 
     def integrate(self) -> Rollouts:
         """The trajectory (K = 1) of this parameter set."""
@@ -103,8 +112,15 @@ def parameters_of(model: DmpModel, theta: np.ndarray | None = None) -> DmpParame
     """The parameter set of a fitted model (its fitted weights unless theta is given)."""
     weights = model.theta0 if theta is None else np.asarray(theta, dtype=float)
     return DmpParameterSet(
-        joint_names=model.joint_names, config=model.config, weights=weights, start=model.y0,
-        start_velocity=model.start_velocity, goal=model.goal, duration=model.tau, dt=model.dt)
+        joint_names=model.joint_names,
+        config=model.config,
+        weights=weights,
+        start=model.y0,
+        start_velocity=model.start_velocity,
+        goal=model.goal,
+        duration=model.tau,
+        dt=model.dt,
+    )
 
 
 def fit_parameters(demo: Demonstration, config: DmpConfig) -> tuple[DmpParameterSet, float]:
@@ -113,9 +129,14 @@ def fit_parameters(demo: Demonstration, config: DmpConfig) -> tuple[DmpParameter
     return parameters_of(model), model.fit_rms
 
 
-def config_with_defaults(num_basis: int = 0, regularization: float = 0.0, alpha_z: float = 0.0,
-                         beta_z: float = 0.0, alpha_x: float = 0.0,
-                         amplitude_scaling: bool = False) -> DmpConfig:
+def config_with_defaults(
+    num_basis: int = 0,
+    regularization: float = 0.0,
+    alpha_z: float = 0.0,
+    beta_z: float = 0.0,
+    alpha_x: float = 0.0,
+    amplitude_scaling: bool = False,
+) -> DmpConfig:
     """A DmpConfig where 0 means the default of docs/design.md §4.2–4.3 (as in the service requests).
 
     A negative regularization asks for none (λ = 0), since 0 already means the default λ = 0.1.
@@ -123,6 +144,12 @@ def config_with_defaults(num_basis: int = 0, regularization: float = 0.0, alpha_
     base = DmpConfig()
     alpha_z = alpha_z or base.alpha_z
     lam = base.regularization if regularization == 0 else max(float(regularization), 0.0)
-    return replace(base, num_basis=int(num_basis) or base.num_basis, regularization=lam,
-                   alpha_z=float(alpha_z), beta_z=float(beta_z) or alpha_z / 4.0,
-                   alpha_x=float(alpha_x) or base.alpha_x, amplitude_scaling=bool(amplitude_scaling))
+    return replace(
+        base,
+        num_basis=int(num_basis) or base.num_basis,
+        regularization=lam,
+        alpha_z=float(alpha_z),
+        beta_z=float(beta_z) or alpha_z / 4.0,
+        alpha_x=float(alpha_x) or base.alpha_x,
+        amplitude_scaling=bool(amplitude_scaling),
+    )

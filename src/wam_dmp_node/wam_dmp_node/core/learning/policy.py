@@ -30,9 +30,9 @@ def _split_rewards(rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[tu
     """Validate the reward vector; NaN/inf rollouts are rejected with a reason (docs/design.md §5.3)."""
     r = np.asarray(rewards, dtype=float)
     if r.ndim != 1 or r.size == 0:
-        raise ValueError(f"rewards must be a non-empty 1-D array, got shape {r.shape}")
+        raise ValueError(f'rewards must be a non-empty 1-D array, got shape {r.shape}')
     valid = np.isfinite(r)
-    rejected = [(int(k), f"reward is {float(r[k])}") for k in np.flatnonzero(~valid)]
+    rejected = [(int(k), f'reward is {float(r[k])}') for k in np.flatnonzero(~valid)]
     return r, valid, rejected
 
 
@@ -67,15 +67,15 @@ def reps_weights(
     uniform weights with η reported at the upper bound.
     """
     if not np.isfinite(epsilon) or epsilon <= 0.0:
-        raise ValueError(f"epsilon must be positive, got {epsilon}")
+        raise ValueError(f'epsilon must be positive, got {epsilon}')
     lo, hi = float(eta_bounds[0]), float(eta_bounds[1])
     if not (0.0 < lo < hi < np.inf):
-        raise ValueError(f"eta_bounds must satisfy 0 < lo < hi < inf, got {eta_bounds}")
+        raise ValueError(f'eta_bounds must satisfy 0 < lo < hi < inf, got {eta_bounds}')
     r, valid, rejected = _split_rewards(rewards)
     weights = np.zeros(r.size)
     num_valid = int(valid.sum())
     if num_valid == 0:
-        return weights, UpdateInfo(float("nan"), 0.0, 0.0, False, 0, rejected)
+        return weights, UpdateInfo(float('nan'), 0.0, 0.0, False, 0, rejected)
     rv = r[valid]
     spread = rv.max() - rv.min()
     if spread <= 0.0:
@@ -100,7 +100,7 @@ def reps_weights(
 def wmlps_weights(rewards: np.ndarray, beta: float = 1.0) -> tuple[np.ndarray, UpdateInfo]:
     """WMLPS weights d_k = exp(β(R_k − max R)) (docs/design.md §5.2; β = 1 is the thesis's exp(R_k))."""
     if not np.isfinite(beta) or beta <= 0.0:
-        raise ValueError(f"beta must be positive, got {beta}")
+        raise ValueError(f'beta must be positive, got {beta}')
     r, valid, rejected = _split_rewards(rewards)
     weights = np.zeros(r.size)
     num_valid = int(valid.sum())
@@ -130,17 +130,17 @@ def weighted_gaussian(
     x = np.asarray(samples, dtype=float)
     d = np.asarray(weights, dtype=float)
     if x.ndim != 2 or d.shape != (x.shape[0],):
-        raise ValueError(f"samples (K, n) and weights (K,) mismatch: {x.shape}, {d.shape}")
+        raise ValueError(f'samples (K, n) and weights (K,) mismatch: {x.shape}, {d.shape}')
     if not np.all(np.isfinite(d)) or np.any(d < 0.0):
-        raise ValueError("weights must be finite and non-negative")
+        raise ValueError('weights must be finite and non-negative')
     if not (min_eigenvalue > 0.0):
-        raise ValueError(f"min_eigenvalue must be positive, got {min_eigenvalue}")
+        raise ValueError(f'min_eigenvalue must be positive, got {min_eigenvalue}')
     keep = d > 0.0
     if keep.sum() < 2:
-        raise ValueError(f"need at least 2 rollouts with positive weight, got {int(keep.sum())}")
+        raise ValueError(f'need at least 2 rollouts with positive weight, got {int(keep.sum())}')
     x, d = x[keep], d[keep]
     if not np.all(np.isfinite(x)):
-        raise ValueError("samples with positive weight must be finite")
+        raise ValueError('samples with positive weight must be finite')
     # Rescaling by the max weight keeps the sums O(1) without changing μ or Σ.
     d = d / d.max()
     total = d.sum()
@@ -163,26 +163,26 @@ class GaussianPolicy:
         mean = np.asarray(self.mean, dtype=float)
         cov = np.asarray(self.cov, dtype=float)
         if mean.ndim != 1 or cov.shape != (mean.size, mean.size):
-            raise ValueError(f"mean (n,) and cov (n, n) mismatch: {mean.shape}, {cov.shape}")
+            raise ValueError(f'mean (n,) and cov (n, n) mismatch: {mean.shape}, {cov.shape}')
         if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
-            raise ValueError("mean and cov must be finite")
+            raise ValueError('mean and cov must be finite')
         if not np.allclose(cov, cov.T, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(cov).max())):
-            raise ValueError("cov must be symmetric")
+            raise ValueError('cov must be symmetric')
         cov = 0.5 * (cov + cov.T)
         vals, vecs = np.linalg.eigh(cov)
         if vals.min() <= 0.0:
-            raise ValueError(f"cov must be positive definite (min eigenvalue {vals.min():.3g})")
-        object.__setattr__(self, "mean", mean)
-        object.__setattr__(self, "cov", cov)
+            raise ValueError(f'cov must be positive definite (min eigenvalue {vals.min():.3g})')
+        object.__setattr__(self, 'mean', mean)
+        object.__setattr__(self, 'cov', cov)
         # Eigen-factor rather than Cholesky: robust for badly conditioned but SPD cov.
-        object.__setattr__(self, "_factor", vecs * np.sqrt(vals))
+        object.__setattr__(self, '_factor', vecs * np.sqrt(vals))
 
     @classmethod
-    def isotropic(cls, mean: np.ndarray, variance: float) -> "GaussianPolicy":
+    def isotropic(cls, mean: np.ndarray, variance: float) -> 'GaussianPolicy':
         """N(μ0, σ0² I) (docs/design.md §5: σ0² = 5000 full weights, 1000 latent in the thesis)."""
         mean = np.asarray(mean, dtype=float)
         if not np.isfinite(variance) or variance <= 0.0:
-            raise ValueError(f"variance must be positive, got {variance}")
+            raise ValueError(f'variance must be positive, got {variance}')
         return cls(mean, variance * np.eye(mean.size))
 
     @property
@@ -193,20 +193,18 @@ class GaussianPolicy:
     def sample(self, rng: np.random.Generator, num_samples: int) -> np.ndarray:
         """Draw (K, n) samples."""
         if int(num_samples) != num_samples or num_samples < 1:
-            raise ValueError(f"num_samples must be a positive integer, got {num_samples}")
+            raise ValueError(f'num_samples must be a positive integer, got {num_samples}')
         z = rng.standard_normal((int(num_samples), self.dim))
         return self.mean + z @ self._factor.T
 
-    def update(
-        self, samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8
-    ) -> "GaussianPolicy":
+    def update(self, samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8) -> 'GaussianPolicy':
         """Weighted ML update (docs/design.md §5.1); unchanged if < 2 rollouts carry weight (docs/design.md §5.3)."""
         x = np.asarray(samples, dtype=float)
         d = np.asarray(weights, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.dim or d.shape != (x.shape[0],):
-            raise ValueError(f"samples must be (K, {self.dim}) with weights (K,), got {x.shape}, {d.shape}")
+            raise ValueError(f'samples must be (K, {self.dim}) with weights (K,), got {x.shape}, {d.shape}')
         if not np.all(np.isfinite(d)) or np.any(d < 0.0):
-            raise ValueError("weights must be finite and non-negative")
+            raise ValueError('weights must be finite and non-negative')
         # A rollout whose parameters are non-finite cannot be averaged in (docs/design.md §5.3).
         usable = (d > 0.0) & np.all(np.isfinite(x), axis=1)
         if usable.sum() < 2:

@@ -19,8 +19,8 @@ from scipy.optimize import least_squares
 from wam_cell_description import kinematics as kin
 from wam_cell_description.geometry import reflect
 
-KINDS: tuple[str, ...] = ("plane", "line", "point", "translation")
-_CONSTRAINTS = {"plane": 1, "line": 2, "point": 3}
+KINDS: tuple[str, ...] = ('plane', 'line', 'point', 'translation')
+_CONSTRAINTS = {'plane': 1, 'line': 2, 'point': 3}
 
 # Preference among fits of similar residual, simplest first. Mirror varieties
 # rank by their number of constraints m (plane 1, line 2, point 3): a larger
@@ -28,32 +28,35 @@ _CONSTRAINTS = {"plane": 1, "line": 2, "point": 3}
 # all three components of the displacement (3 parameters, like the point) and
 # is a direct, not a mirror, symmetry; when it ties with a plane (both hands
 # moving in parallel planes) the plane is the one the cell's joint map can use.
-SIMPLICITY_ORDER: tuple[str, ...] = ("plane", "line", "point", "translation")
+SIMPLICITY_ORDER: tuple[str, ...] = ('plane', 'line', 'point', 'translation')
 
 
 @dataclass(frozen=True)
 class Variety:
-    """A fitted symmetry (docs/design.md §7.1): kind, A (m, 3), b (m,), offset (3,) for a translation, RMS residual (m)."""
+    """A fitted symmetry (docs/design.md §7.1).
+
+    kind, A (m, 3), b (m,), offset (3,) for a translation, RMS residual (m).
+    """
 
     kind: str
     A: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     b: np.ndarray = field(default_factory=lambda: np.zeros(0))
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    rms: float = float("nan")
+    rms: float = float('nan')
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise ValueError(f"variety kind must be one of {KINDS}, got {self.kind!r}")
+            raise ValueError(f'variety kind must be one of {KINDS}, got {self.kind!r}')
         A = np.asarray(self.A, dtype=float).reshape(-1, 3)
         b = np.asarray(self.b, dtype=float).reshape(-1)
         m = _CONSTRAINTS.get(self.kind, 0)
         if A.shape != (m, 3) or b.shape != (m,):
-            raise ValueError(f"a {self.kind} needs A of shape ({m}, 3) and b of shape ({m},)")
+            raise ValueError(f'a {self.kind} needs A of shape ({m}, 3) and b of shape ({m},)')
         if m and not np.allclose(A @ A.T, np.eye(m), atol=1e-8):
-            raise ValueError("the rows of A must be orthonormal")
-        object.__setattr__(self, "A", A)
-        object.__setattr__(self, "b", b)
-        object.__setattr__(self, "offset", np.asarray(self.offset, dtype=float).reshape(3))
+            raise ValueError('the rows of A must be orthonormal')
+        object.__setattr__(self, 'A', A)
+        object.__setattr__(self, 'b', b)
+        object.__setattr__(self, 'offset', np.asarray(self.offset, dtype=float).reshape(3))
 
     @property
     def m(self) -> int:
@@ -61,11 +64,11 @@ class Variety:
         return self.A.shape[0]
 
     def mirror(self, p: np.ndarray) -> np.ndarray:
-        """mirror(p, V) = p - 2 A^T (A p - b) (docs/design.md §7.1); p + c for a translation. Shape (..., 3)."""
+        """Mirror image of points (..., 3): p - 2 A^T (A p - b), or p + c for a translation (§7.1)."""
         p = np.asarray(p, dtype=float)
         if p.ndim == 0 or p.shape[-1] != 3:
-            raise ValueError(f"points must have shape (..., 3), got {p.shape}")
-        if self.kind == "translation":
+            raise ValueError(f'points must have shape (..., 3), got {p.shape}')
+        if self.kind == 'translation':
             return p + self.offset
         return reflect(p, self.A, self.b)
 
@@ -77,11 +80,11 @@ class Variety:
 def _check_paths(p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p1, p2 = np.asarray(p1, dtype=float), np.asarray(p2, dtype=float)
     if p1.ndim != 2 or p1.shape[1] != 3 or p1.shape != p2.shape:
-        raise ValueError(f"paths must both have shape (Nt, 3), got {p1.shape} and {p2.shape}")
+        raise ValueError(f'paths must both have shape (Nt, 3), got {p1.shape} and {p2.shape}')
     if p1.shape[0] < 2:
-        raise ValueError("paths need at least 2 samples")
+        raise ValueError('paths need at least 2 samples')
     if not (np.all(np.isfinite(p1)) and np.all(np.isfinite(p2))):
-        raise ValueError("paths must be finite")
+        raise ValueError('paths must be finite')
     return p1, p2
 
 
@@ -101,12 +104,12 @@ def _make_plane(n: np.ndarray, d: float, rms: float) -> Variety:
     n = _unit(n)
     if d < 0:
         n, d = -n, -d
-    return Variety("plane", n[None, :], np.array([d]), rms=rms)
+    return Variety('plane', n[None, :], np.array([d]), rms=rms)
 
 
 def _make_line(c: np.ndarray, u: np.ndarray, rms: float) -> Variety:
     A = _tangent_basis(_unit(u))
-    return Variety("line", A, A @ c, rms=rms)
+    return Variety('line', A, A @ c, rms=rms)
 
 
 def _fit_plane(p1: np.ndarray, p2: np.ndarray, seeds: list[np.ndarray]) -> Variety:
@@ -138,7 +141,7 @@ def _fit_plane(p1: np.ndarray, p2: np.ndarray, seeds: list[np.ndarray]) -> Varie
 
         n_init = _unit(n0)
         x0 = np.array([0.0, 0.0, n_init @ (p1 + p2).mean(axis=0) / 2.0])
-        sol = least_squares(res, x0, jac=jac, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14)
+        sol = least_squares(res, x0, jac=jac, method='lm', xtol=1e-14, ftol=1e-14, gtol=1e-14)
         n, _ = unpack(sol.x)
         return float(np.sum(sol.fun**2)), n, float(sol.x[2])
 
@@ -180,7 +183,7 @@ def _fit_line(p1: np.ndarray, p2: np.ndarray, seeds: list[tuple[np.ndarray, np.n
                 J[:, :, 2 + k] = 2.0 * (P @ E[k])
             return J.reshape(-1, 4)
 
-        sol = least_squares(res, np.zeros(4), jac=jac, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14)
+        sol = least_squares(res, np.zeros(4), jac=jac, method='lm', xtol=1e-14, ftol=1e-14, gtol=1e-14)
         u, _, c = unpack(sol.x)
         return float(np.sum(sol.fun**2)), c, u
 
@@ -213,20 +216,20 @@ def fit_variety(p1: np.ndarray, p2: np.ndarray, kind: str, starts: int = 3) -> V
     """
     p1, p2 = _check_paths(p1, p2)
     if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        raise ValueError(f'kind must be one of {KINDS}, got {kind!r}')
     if starts < 0:
-        raise ValueError("starts must be >= 0")
+        raise ValueError('starts must be >= 0')
     mid = (p1 + p2) / 2.0
     diff = p2 - p1
     centred = mid - mid.mean(axis=0)
-    if kind == "translation":
-        v = Variety("translation", offset=diff.mean(axis=0))
+    if kind == 'translation':
+        v = Variety('translation', offset=diff.mean(axis=0))
         return replace(v, rms=v.residual_rms(p1, p2))
-    if kind == "point":
+    if kind == 'point':
         # mirror(p) = 2c - p, so (48) is linear in c: the midpoint mean.
-        v = Variety("point", np.eye(3), mid.mean(axis=0))
+        v = Variety('point', np.eye(3), mid.mean(axis=0))
         return replace(v, rms=v.residual_rms(p1, p2))
-    if kind == "plane":
+    if kind == 'plane':
         # Exact mirror: differences are all along n, midpoints lie in the plane.
         seeds = [np.linalg.svd(diff, full_matrices=False)[2][0], np.linalg.svd(centred, full_matrices=False)[2][-1]]
         for a, b, c in _midpoint_samples(mid, 3, starts):
@@ -257,14 +260,16 @@ def choose_variety(
     slack: float = 0.001,
     order: tuple[str, ...] = SIMPLICITY_ORDER,
 ) -> Variety | None:
-    """Pick the symmetry (docs/design.md §7.2): None when no fit has RMS <= tolerance (m), else the
-    simplest kind (``order``) whose RMS is within ``slack`` (m) of the best one.
+    """Pick the symmetry (docs/design.md §7.2).
+
+    None when no fit has RMS <= tolerance (m), else the simplest kind (``order``) whose RMS is
+    within ``slack`` (m) of the best one.
     """
     if not fits:
-        raise ValueError("no fits to choose from")
+        raise ValueError('no fits to choose from')
     unknown = set(fits) - set(order)
     if unknown:
-        raise ValueError(f"fits of unranked kinds: {sorted(unknown)}")
+        raise ValueError(f'fits of unranked kinds: {sorted(unknown)}')
     best = min(v.rms for v in fits.values())
     if not best <= tolerance:
         return None
@@ -288,26 +293,26 @@ class FollowerMap:
         variety: Variety,
         cell: kin.Cell,
         follower_rest: np.ndarray,
-        leader: str = "left",
+        leader: str = 'left',
         plane_tolerance: tuple[float, float] = (1e-3, np.deg2rad(1.0)),
         ik_tol: float = 1e-4,
     ) -> None:
-        if leader not in ("left", "right"):
+        if leader not in ('left', 'right'):
             raise ValueError(f"leader must be 'left' or 'right', got {leader!r}")
         rest = np.asarray(follower_rest, dtype=float)
         if rest.ndim != 2 or rest.shape[1] != 7 or rest.shape[0] < 1:
-            raise ValueError(f"follower_rest must have shape (Nt, 7), got {rest.shape}")
+            raise ValueError(f'follower_rest must have shape (Nt, 7), got {rest.shape}')
         self.variety = variety
         self.cell = cell
         self.follower_rest = rest
         self.leader = leader
-        self.follower = "right" if leader == "left" else "left"
+        self.follower = 'right' if leader == 'left' else 'left'
         self.ik_tol = float(ik_tol)
         self.uses_joint_map = self._is_cell_plane(*plane_tolerance)
 
     def _is_cell_plane(self, offset_tol: float, angle_tol: float) -> bool:
         v = self.variety
-        if v.kind != "plane" or not self.cell.has_joint_mirror:
+        if v.kind != 'plane' or not self.cell.has_joint_mirror:
             return False
         n_cell, d_cell = self.cell.symmetry_plane
         n, d = v.A[0], float(v.b[0])
@@ -327,10 +332,10 @@ class FollowerMap:
         if single:
             q = q[None]
         if q.ndim != 3 or q.shape[2] != 7:
-            raise ValueError(f"leader joints must have shape (K, Nt, 7), got {np.shape(leader_q)}")
+            raise ValueError(f'leader joints must have shape (K, Nt, 7), got {np.shape(leader_q)}')
         Nt = q.shape[1]
         if self.follower_rest.shape[0] not in (1, Nt):
-            raise ValueError(f"follower_rest has {self.follower_rest.shape[0]} samples, the rollouts {Nt}")
+            raise ValueError(f'follower_rest has {self.follower_rest.shape[0]} samples, the rollouts {Nt}')
         if self.uses_joint_map:
             follower = kin.mirror_joint_map(q, self.cell)
             valid = np.all(kin.within_limits(follower), axis=-1)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import matplotlib
 
-matplotlib.use("Agg")
+matplotlib.use('Agg')
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -31,8 +31,8 @@ def plot_symmetry(
     p2: np.ndarray,
     variety: Variety | None,
     path: str,
-    title: str = "Symmetric trajectories",
-    labels: tuple[str, str] = ("left", "right"),
+    title: str = 'Symmetric trajectories',
+    labels: tuple[str, str] = ('left', 'right'),
 ) -> None:
     """Write a PNG of both end-effector paths (m, world frame) with the fitted variety.
 
@@ -44,38 +44,38 @@ def plot_symmetry(
     pts = np.vstack([p1, p2])
     span = float(np.ptp(pts, axis=0).max()) or 0.1
     fig = plt.figure(figsize=(7.0, 6.0))
-    ax = fig.add_subplot(projection="3d")
-    for p, label, colour in ((p1, labels[0], "tab:blue"), (p2, labels[1], "tab:red")):
+    ax = fig.add_subplot(projection='3d')
+    for p, label, colour in ((p1, labels[0], 'tab:blue'), (p2, labels[1], 'tab:red')):
         ax.plot(*p.T, color=colour, lw=2.0, label=label)
-        ax.scatter(*p[0], color=colour, marker="o", s=40, depthshade=False)
-    ax.scatter([], [], [], color="k", marker="o", s=40, label="start")
+        ax.scatter(*p[0], color=colour, marker='o', s=40, depthshade=False)
+    ax.scatter([], [], [], color='k', marker='o', s=40, label='start')
     if variety is not None:
         mirrored = variety.mirror(p1)
-        ax.plot(*mirrored.T, color="tab:blue", lw=1.0, ls="--", label=f"image of {labels[0]}")
+        ax.plot(*mirrored.T, color='tab:blue', lw=1.0, ls='--', label=f'image of {labels[0]}')
         pts = np.vstack([pts, mirrored])
-        name = f"{variety.kind} (RMS {variety.rms * 1e3:.2f} mm)"
-        if variety.kind == "plane":
+        name = f'{variety.kind} (RMS {variety.rms * 1e3:.2f} mm)'
+        if variety.kind == 'plane':
             corners = _plane_patch(variety.A[0], float(variety.b[0]), pts, 0.2 * span)
-            patch = Poly3DCollection([corners], alpha=0.25, facecolor="tab:green", edgecolor="tab:green")
+            patch = Poly3DCollection([corners], alpha=0.25, facecolor='tab:green', edgecolor='tab:green')
             ax.add_collection3d(patch)
-            ax.plot([], [], color="tab:green", lw=6, alpha=0.4, label=name)
+            ax.plot([], [], color='tab:green', lw=6, alpha=0.4, label=name)
             pts = np.vstack([pts, corners])
-        elif variety.kind == "line":
+        elif variety.kind == 'line':
             u = np.cross(variety.A[0], variety.A[1])
             c = variety.A.T @ variety.b
             s = (pts - c) @ u
             seg = c + np.outer([s.min() - 0.2 * span, s.max() + 0.2 * span], u)
-            ax.plot(*seg.T, color="tab:green", lw=2.5, label=name)
+            ax.plot(*seg.T, color='tab:green', lw=2.5, label=name)
             pts = np.vstack([pts, seg])
-        elif variety.kind == "point":
-            ax.scatter(*variety.b, color="tab:green", marker="*", s=200, depthshade=False, label=name)
+        elif variety.kind == 'point':
+            ax.scatter(*variety.b, color='tab:green', marker='*', s=200, depthshade=False, label=name)
             pts = np.vstack([pts, variety.b])
         else:
             tail = p1.mean(axis=0)
-            ax.quiver(*tail, *variety.offset, color="tab:green", arrow_length_ratio=0.1, label=name)
+            ax.quiver(*tail, *variety.offset, color='tab:green', arrow_length_ratio=0.1, label=name)
             pts = np.vstack([pts, tail + variety.offset])
     else:
-        ax.plot([], [], " ", label="no symmetry found")
+        ax.plot([], [], ' ', label='no symmetry found')
     # Equal aspect: a cube around everything drawn, so mirror images look mirrored.
     centre = (pts.max(axis=0) + pts.min(axis=0)) / 2.0
     half = max(float(np.ptp(pts, axis=0).max()) / 2.0, 0.05)
@@ -83,11 +83,11 @@ def plot_symmetry(
     ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_zlim(centre[2] - half, centre[2] + half)
     ax.set_box_aspect((1.0, 1.0, 1.0))
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
+    ax.set_zlabel('z (m)')
     ax.set_title(title)
-    ax.legend(loc="upper left")
+    ax.legend(loc='upper left')
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
