@@ -21,9 +21,10 @@ PEAK_TO_MEAN_SPEED = 1.875
 def min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The profile u(s) and its derivatives du/ds, d²u/ds² at phases s (clipped into [0, 1])."""
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    u = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
-    du = 30.0 * s**2 * (1.0 - s) ** 2
-    ddu = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+    # Expanded polynomials, term by term: the seeded learning figures depend on these bits.
+    u = 10 * s**3 - 15 * s**4 + 6 * s**5
+    du = 30 * s**2 - 60 * s**3 + 30 * s**4
+    ddu = 60 * s - 180 * s**2 + 120 * s**3
     return u, du, ddu
 
 

@@ -218,10 +218,12 @@ class _Loop:
             start_parameter_services=False,
             enable_rosout=True,
         )
-        # A reliable writer can only repair what its history still holds: 0.2 s of ticks lets
-        # a reader that was descheduled for a while (a recorder on a loaded machine) catch up.
+        # A reliable writer can only repair what its history still holds: 2 s of ticks lets a reader
+        # that was descheduled for a while (the recorder while rollout batches run on two slow cores)
+        # catch up without a gap. The cost is latency under load: repairing a long backlog holds
+        # the writer while the loop publishes (docs/design.md §12 has the figures).
         state_qos = QoSProfile(
-            depth=int(round(0.2 / self.dt)), reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
+            depth=int(round(2.0 / self.dt)), reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
         )
         latest_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
         self._make_messages(state_qos, latest_qos)

@@ -19,7 +19,7 @@ Node-wide: ``/sim_bridge/execute_rollouts`` (wam_learning_msgs/srv/ExecuteRollou
 reasons on ``/sim_bridge/rejections`` (std_msgs/String "<arm>: <reason>", reliable, transient
 local, depth 50) and ``/clock`` (at clock_rate) when use_sim_clock is true.
 
-QoS: joint_states and pose are reliable, keep-last with 0.2 s of history (so a reliable reader
+QoS: joint_states and pose are reliable, keep-last with 2 s of history (so a reliable reader
 that was descheduled for a while still gets its repairs; a reader on default QoS matches), the
 command topics reliable depth 10; teacher_path reliable depth 1; teacher_wrench is best effort
 depth 1 (only the newest force matters); /clock is best effort depth 1 like Gazebo's.
