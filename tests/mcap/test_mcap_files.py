@@ -12,7 +12,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from wam_dmp_node.core.files import mcap_qos
-from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo, load_mcap_demonstrations
 from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles, qos_profiles_yaml
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 from wam_dmp_node.core.files.mcap_types import DELIMITER, message_definition
@@ -205,3 +205,27 @@ def test_load_joint_state_demo(tmp_path):
         load_joint_state_demo(path, '/right/wam/joint_states')
     with pytest.raises(ValueError):
         load_joint_state_demo(tmp_path / 'missing.mcap', '/left/wam/joint_states')
+
+
+def test_arms_recorded_from_different_moments_share_one_time_origin(tmp_path):
+    """The right arm's subscription matched 88 ms after the left's: the loaded arms still agree in time."""
+    t0, tick = 1_797_000_000 * 10**9, 2_000_000
+
+    def position(k: int) -> list:
+        return [np.sin(0.004 * k + j) for j in range(7)]
+
+    path = tmp_path / 'two_arms.mcap'
+    with McapRecordingWriter(path) as writer:
+        for arm in ('left', 'right'):
+            writer.add_topic(f'/{arm}/wam/joint_states', 'sensor_msgs/msg/JointState', [{'reliability': 'reliable'}])
+        for k in range(1500):
+            stamp = t0 + k * tick
+            for arm, first in (('left', 0), ('right', 44)):
+                if k >= first:
+                    msg = {**joint_state(k, stamp), 'position': position(k), 'velocity': []}
+                    writer.write_message(f'/{arm}/wam/joint_states', msg, stamp)
+    demos = load_mcap_demonstrations(path, {a: f'/{a}/wam/joint_states' for a in ('left', 'right')}, dt=0.01)
+    np.testing.assert_array_equal(demos['left'].t, demos['right'].t)
+    np.testing.assert_allclose(demos['left'].positions, demos['right'].positions, atol=1e-12)
+    # The grid starts where both arms have begun: tick 44.
+    np.testing.assert_allclose(demos['left'].positions[0], position(44), atol=1e-12)

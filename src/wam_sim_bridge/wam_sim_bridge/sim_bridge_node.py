@@ -188,6 +188,7 @@ class SimBridgeNode(Node):
         self.dt = self._model.control_period
         self._model_lock = threading.Lock()
         self._gravity_comp = [True] * len(self.arm_names)
+        self._closing = False  # set when the node shuts down: a batch cut short then is no error
         ns_list = ['/' + ns.strip('/') for ns in namespaces]
         resolve = self.resolve_topic_name
         self._loop = PhysicsLoop(
@@ -372,7 +373,10 @@ class SimBridgeNode(Node):
             response.success = False
             response.message = f'{type(exc).__name__}: {exc}'
             response.measured, response.tracking_rms, response.valid, response.rollout_messages = [], [], [], []
-            self.get_logger().error(f'execute_rollouts failed: {response.message}')
+            if self.context.ok() and not self._closing:
+                self.get_logger().error(f'execute_rollouts failed: {response.message}')
+            else:  # shutting down: the batch was cut short on purpose
+                self.get_logger().info(f'execute_rollouts stopped by shutdown: {response.message}')
         return response
 
     def _fill_rollouts(self, request, response) -> None:
@@ -414,6 +418,7 @@ class SimBridgeNode(Node):
     # --- shutdown ----------------------------------------------------------------------------
 
     def destroy_node(self) -> None:
+        self._closing = True
         self._loop.close()
         self._rollouts.close()
         self._model.close()

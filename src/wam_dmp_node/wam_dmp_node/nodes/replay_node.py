@@ -34,7 +34,7 @@ from wam_cell_description.ros.conversions import joint_state_arrays, trajectory_
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import declare, declare_string_list
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, measured_start, slowest, time_scale_needed
-from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.demo_sources import common_origin, joint_state_samples
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 from wam_dmp_node.nodes.recorder_node import message_class
 
@@ -258,11 +258,15 @@ class ReplayNode(Node):
         self._demos = {}
         self._command_publishers = {}
         self._measured: Dict[str, Optional[np.ndarray]] = {}
+        raw = {}
         for arm in self.arms:
             topic = driver.topic(arm, driver.JOINT_STATES)
             if topic not in self.info.channels:
                 raise ValueError(f'{self.file} has no {topic}')
-            t, q, qd, _, names = load_joint_state_demo(self.file, topic)
+            raw[arm] = joint_state_samples(self.file, topic)
+        # The arms keep their recorded relative timing: one origin, where every arm has samples.
+        for arm, (t, q, qd, _, names) in common_origin(raw).items():
+            topic = driver.topic(arm, driver.JOINT_STATES)
             keep = t >= self.start_offset
             if keep.sum() < 2:
                 raise ValueError(f'fewer than 2 samples of {topic} after start_offset')

@@ -44,6 +44,9 @@ class BackendError(RuntimeError):
     """The backend cannot execute rollouts (bridge or driver gone, timeout): the episode fails."""
 
 
+SIM_WALL_PER_SIMULATED_SECOND = 10.0  # the sim backend's wait: execute_timeout + this x simulated time
+
+
 def _wait(future, timeout: float, alive=lambda: True, what: str = 'call') -> object:
     """Block this (non-executor) thread until the future is done, the timeout passes, or alive() fails."""
     done = threading.Event()
@@ -91,9 +94,13 @@ class SimBackend:
         if not self.client.wait_for_service(timeout_sec=min(self.timeout, 5.0)):
             raise BackendError(f'{self.service} is not available')
         request = ExecuteRollouts.Request(rollouts=_rollout_msgs(trajectories, self.dt), sample_dt=self.dt)
+        first = next(iter(trajectories.values()))
+        simulated = first.positions.shape[0] * first.positions.shape[1] * self.dt
+        # A slow or busy machine simulates slower than real time: the bound grows with the batch.
+        timeout = self.timeout + SIM_WALL_PER_SIMULATED_SECOND * simulated
         response = _wait(
             self.client.call_async(request),
-            self.timeout,
+            timeout,
             self.client.service_is_ready,
             f'{self.service} ({len(request.rollouts)} rollouts)',
         )

@@ -47,16 +47,19 @@ def demonstration_from_samples(
     joint_names: Sequence[str],
     dt: float = DEFAULT_DT,
     velocities: np.ndarray | None = None,
+    start: float | None = None,
 ) -> Demonstration:
     """Recorded joint states (stamps with jitter, repeats) -> a Demonstration on a uniform dt grid.
 
     Positions, and the recorded velocities when the driver sends them, are interpolated onto the
     grid; what is missing comes from central differences there (docs/design.md §4.1). An interpolating
-    spline through every raw sample would turn timestamp jitter into huge derivatives.
+    spline through every raw sample would turn timestamp jitter into huge derivatives. The grid
+    starts at ``start`` (default: the first sample), so several arms share one time origin.
     """
     t = np.asarray(t, dtype=float)
     keep = np.concatenate(([True], np.diff(t) > 0))
-    t, positions = t[keep] - t[keep][0], np.asarray(positions, dtype=float)[keep]
+    origin = t[keep][0] if start is None else float(start)
+    t, positions = t[keep] - origin, np.asarray(positions, dtype=float)[keep]
     if not np.isfinite(dt) or dt <= 0.0:
         raise ValueError(f'dt must be positive, got {dt}')
     steps = int(np.floor(t[-1] / dt + 1e-9)) + 1
@@ -113,9 +116,9 @@ def load_mcap_demonstrations(
     joint_names: arm -> the driver's names of its joints in Barrett order (default
     wam_j1..wam_j7); the demonstrations carry Barrett names.
     """
+    raw = common_origin({arm: joint_state_samples(path, topic) for arm, topic in topics.items()})
     demos = {}
-    for arm, topic in topics.items():
-        t, positions, velocities, _eff, names = load_joint_state_demo(path, topic)
+    for arm, (t, positions, velocities, _eff, names) in raw.items():
         driver_names = JOINT_NAMES if joint_names is None else joint_names[arm]
         demos[arm] = demonstration_from_samples(
             t,
@@ -123,6 +126,7 @@ def load_mcap_demonstrations(
             JOINT_NAMES,
             dt,
             None if velocities is None else _reorder(names, velocities, driver_names),
+            start=0.0,
         )
     return _on_grid(demos, dt)
 
@@ -160,15 +164,14 @@ def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def load_joint_state_demo(
+def joint_state_samples(
     path: os.PathLike | str, topic: str
 ) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray], List[str]]:
-    """Read a JointState demonstration from an MCAP file (docs/design.md §4.1 demonstration matrix).
+    """A JointState topic of an MCAP file as arrays: ``(t_ns, positions, velocities, efforts, names)``.
 
-    Returns ``(t, positions, velocities, efforts, names)``: ``t`` (N,) seconds from the first
-    sample, taken from the header stamps when they are all set and non-decreasing, otherwise
-    from the log times; ``positions`` (N, n); ``velocities`` and ``efforts`` (N, n) or None
-    when the messages carry none; columns ordered as ``names`` of the first message.
+    ``t_ns`` (N,) int64: the header stamps when they are all set and non-decreasing, otherwise the
+    log times; ``positions`` (N, n); ``velocities`` and ``efforts`` (N, n) or None when the
+    messages carry none; columns ordered as ``names`` of the first message.
     """
     stamps, logs, pos, vel, eff = [], [], [], [], []
     names: List[str] = []
@@ -200,7 +203,28 @@ def load_joint_state_demo(
     logs_a = np.asarray(logs, dtype=np.int64)
     use_stamps = bool(np.all(stamps_a > 0) and np.all(np.diff(stamps_a) >= 0))
     t_ns = stamps_a if use_stamps else logs_a
-    t = (t_ns - t_ns[0]).astype(float) * 1e-9
     velocities = None if any(v is None for v in vel) else np.vstack(vel)
     efforts = None if any(e is None for e in eff) else np.vstack(eff)
-    return t, np.vstack(pos), velocities, efforts, names
+    return t_ns, np.vstack(pos), velocities, efforts, names
+
+
+def load_joint_state_demo(
+    path: os.PathLike | str, topic: str
+) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray], Optional[np.ndarray], List[str]]:
+    """Read a JointState demonstration from an MCAP file (docs/design.md §4.1 demonstration matrix).
+
+    :func:`joint_state_samples` with ``t`` in seconds from the first sample.
+    """
+    t_ns, positions, velocities, efforts, names = joint_state_samples(path, topic)
+    return (t_ns - t_ns[0]).astype(float) * 1e-9, positions, velocities, efforts, names
+
+
+def common_origin(samples: Mapping[str, Tuple]) -> dict[str, Tuple]:
+    """Several topics' :func:`joint_state_samples` with ``t`` in seconds from one origin.
+
+    The origin is the latest first sample, where every topic has begun: each topic's recording
+    starts when its subscription matched, and those moments differ (by tens of ms on a busy
+    machine), so aligning each to its own first sample would shift the arms against each other.
+    """
+    origin = max(int(s[0][0]) for s in samples.values())
+    return {key: ((s[0] - origin).astype(float) * 1e-9, *s[1:]) for key, s in samples.items()}
