@@ -15,7 +15,9 @@ nodes:
     package: wam_dmp_node
     executable: dmp
     parameters:
-      use_sim_time: true
+      # No clock in the dmp node's work: without use_sim_time it does not wake for every /clock
+      # message (a quarter of a slow core in a multi-threaded executor).
+      use_sim_time: false
   learner:
     package: wam_dmp_node
     executable: learner

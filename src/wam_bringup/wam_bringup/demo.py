@@ -61,14 +61,24 @@ class DemoWatch:
         client.node.create_subscription(
             PathMsg, driver.topic('left', driver.TEACHER_PATH), lambda _msg: setattr(self, 'guiding', True), 10
         )
+        self._node = client.node
+        self._counting = []
         for arm in ARMS:
-            client.node.create_subscription(
-                JointState,
-                driver.topic(arm, driver.JOINT_STATES),
-                lambda _msg, arm=arm: self.states.__setitem__(arm, self.states[arm] + 1),
-                10,
+            self._counting.append(
+                client.node.create_subscription(
+                    JointState,
+                    driver.topic(arm, driver.JOINT_STATES),
+                    lambda _msg, arm=arm: self.states.__setitem__(arm, self.states[arm] + 1),
+                    10,
+                )
             )
         client.node.create_subscription(EpisodeProgress, '/learner/progress', self._progress, 100)
+
+    def stop_counting(self) -> None:
+        """Drop the joint_states subscriptions: 1000 messages a second cost this process half a core."""
+        for subscription in self._counting:
+            self._node.destroy_subscription(subscription)
+        self._counting = []
 
     @staticmethod
     def _progress(msg) -> None:
@@ -151,6 +161,7 @@ def run(out: Path) -> int:
     alive = lambda: not cell.dead()  # noqa: E731
     try:
         wait(client, lambda: min(watch.states.values()) > 100, 90.0, 'joint_states of both arms', alive)
+        watch.stop_counting()
         if not client.wait_answering(client.clients, 90.0):
             raise RuntimeError('the services of the cell do not answer')
         log('cell up: joint_states flowing for both arms, services answering')
