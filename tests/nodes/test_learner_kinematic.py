@@ -83,7 +83,7 @@ def test_bad_requests_are_refused_and_the_node_keeps_serving(learner, tmp_path):
         response = learner.call('learn', **fields)
         assert not response.accepted, label
         assert response.message, label
-    started = learner.call('learn', task='via_point', num_updates=200, rollouts_per_update=1500, seed=1)
+    started = learner.call('learn', task='via_point', num_updates=200, rollouts_per_update=500, seed=1)
     assert started.accepted, started.message
     again = learner.call('learn', task='via_point', num_updates=2)
     assert not again.accepted and 'running' in again.message
@@ -121,7 +121,7 @@ def test_shutdown_during_an_episode_keeps_its_files(cell_client, processes, tmp_
     proc = processes.start('wam_dmp_node', 'learner', ros_args=('-p', f'output_dir:={tmp_path}'))
     client = cell_client(('learn', 'cancel', 'status'))
     assert client.wait_answering(client.clients, 30.0), processes.log(proc)
-    response = client.call('learn', task='via_point', num_updates=100000, rollouts_per_update=30)
+    response = client.call('learn', task='via_point', num_updates=1000, rollouts_per_update=30)
     assert response.accepted, response.message
     assert wait_until(lambda: len(client.updates(response.episode_id)) >= 3, 30.0, client.spin_once)
     assert processes.stop(proc) == 0, processes.log(proc)

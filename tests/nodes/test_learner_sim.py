@@ -90,7 +90,7 @@ def test_robot_backend_against_the_sim_bridge(cell, processes, tmp_path):
     assert np.isfinite(result.final_reward)
 
 
-def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, processes, tmp_path):
+def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, cell_client, processes, tmp_path):
     learner, bridge, learner_proc = cell
     demo = tmp_path / 'demo.mcap'
     write_slow_demo(demo, 'via_point', stretch=4.0, topics={'left': TOPICS['left']}, joint_names=NAMES)
@@ -113,6 +113,8 @@ def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, processes, t
     gone = lambda: 'sim_bridge' not in {n for n, _ in learner.node.get_node_names_and_namespaces()}  # noqa: E731
     assert wait_until(gone, 60.0, learner.spin_once), 'the killed bridge never left the graph'
     bridge = processes.start('wam_sim_bridge', 'sim_bridge')
+    back = cell_client(('rollouts',))
+    assert back.wait_answering(back.clients, 60.0), processes.log(bridge)
     resumed = learner.call('learn', resume_from=str(folder), backend='sim')
     assert resumed.accepted, resumed.message
     assert resumed.episode_id == response.episode_id

@@ -50,9 +50,10 @@ from trajectory_msgs.msg import JointTrajectory
 from wam_cell_description import driver_interface as driver
 from wam_cell_description import kinematics as kin
 from wam_cell_description.motion import min_jerk_move
-from wam_cell_description.ros.conversions import path_arrays, trajectory_fields, trajectory_msg
+from wam_cell_description.request_limits import OneAtATime, RequestRefused
+from wam_cell_description.ros.conversions import path_arrays, trajectory_duration, trajectory_fields, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
-from wam_cell_description.ros.parameters import declare, declare_cell
+from wam_cell_description.ros.parameters import RequestLimits, declare, declare_cell
 from wam_cell_description.trajectory_validation import TrajectoryRejected, validate_trajectory
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
@@ -72,16 +73,22 @@ REJECTION_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
 )
-MAX_PATH_POSES = 100_000
-MAX_PATH_DURATION = 120.0  # s: a hand path is sampled per tick, ~60 k ticks at 500 Hz
 WORKSPACE_RADIUS = 3.0  # m around the world origin: a hand target outside is no hand
+BRIDGE_LIMITS = {
+    'max_rollouts_per_batch': (256, 'rollouts in one execute_rollouts request'),
+    'max_trajectory_points': (30_000, 'points of one arm trajectory (joint_trajectory or a rollout)'),
+    'max_rollout_seconds': (120, 'duration of one rollout or joint_trajectory command (s)'),
+    'max_batch_seconds': (1800, 'simulated seconds of one execute_rollouts batch (sum over its rollouts)'),
+    'max_path_poses': (100_000, 'poses of one teacher_path'),
+    'max_path_seconds': (120, 'duration of one teacher_path (s); it is sampled every tick'),
+    'max_joint_names': (64, 'joint names of one trajectory'),
+}
 
 
-def checked_path(msg: Path) -> tuple[np.ndarray, np.ndarray]:
+def checked_path(msg: Path, limits: RequestLimits) -> tuple[np.ndarray, np.ndarray]:
     """Sim-time stamps (N,) and positions (N, 3) of a hand path; ValueError when it is unusable."""
     n = len(msg.poses)
-    if n > MAX_PATH_POSES:
-        raise ValueError(f'{n} poses, at most {MAX_PATH_POSES}')
+    limits.check('max_path_poses', n, 'teacher_path poses')
     times, points = path_arrays(msg)
     if not np.all(np.isfinite(points)):
         raise ValueError('non-finite position')
@@ -89,9 +96,20 @@ def checked_path(msg: Path) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f'a target is more than {WORKSPACE_RADIUS} m from the world origin')
     if n > 1 and np.any(np.diff(times) <= 0):
         raise ValueError('stamps not strictly increasing')
-    if n > 1 and times[-1] - times[0] > MAX_PATH_DURATION:
-        raise ValueError(f'the path lasts {times[-1] - times[0]:.1f} s, at most {MAX_PATH_DURATION:g} s')
+    if n > 1:
+        limits.check('max_path_seconds', times[-1] - times[0], 'teacher_path duration (s)')
     return times, points
+
+
+def checked_command(msg: JointTrajectory, limits: RequestLimits, what: str) -> float:
+    """Sizes and duration of a trajectory message, before any conversion; its duration (s)."""
+    limits.check('max_trajectory_points', len(msg.points), f'{what} points')
+    limits.check('max_joint_names', len(msg.joint_names), f'{what} joint names')
+    duration = trajectory_duration(msg)
+    if not math.isfinite(duration) or duration < 0.0:
+        raise ValueError(f'{what}: the last time_from_start is {duration}')
+    limits.check('max_rollout_seconds', duration, f'{what} duration (s)')
+    return duration
 
 
 class SimBridgeNode(Node):
@@ -166,6 +184,7 @@ class SimBridgeNode(Node):
         self.rollout_timeout = float(
             p('rollout_timeout', 600.0, 'longest wait for one execute_rollouts batch (s)', low=1.0, high=86400.0)
         )
+        self.limits = RequestLimits(self, BRIDGE_LIMITS)
         use_worker = bool(
             p('rollout_worker_process', True, 'run batch rollouts in a child process (false: in this process)')
         )
@@ -225,18 +244,17 @@ class SimBridgeNode(Node):
     def _serve(self, ns_list: list[str], world_kwargs: dict, use_worker: bool) -> None:
         """The node's side: rollout worker, subscriptions, services."""
         self._rollouts = RolloutWorker(**world_kwargs) if use_worker else RolloutEngine(**world_kwargs)
-        self._rollout_lock = threading.Lock()
+        self._rollout_slot = OneAtATime('execute_rollouts')
         self.exit_code: int | None = None
 
         cbg = ReentrantCallbackGroup()
-        self._rollout_group = MutuallyExclusiveCallbackGroup()
         for b, ns in enumerate(ns_list):
             self.create_subscription(
                 JointTrajectory,
                 f'{ns}/{driver.JOINT_TRAJECTORY}',
                 lambda m, b=b: self._on_trajectory(b, m),
                 STATE_QOS,
-                callback_group=cbg,
+                callback_group=MutuallyExclusiveCallbackGroup(),  # an arm's commands in the order sent
             )
             self.create_subscription(
                 WrenchStamped,
@@ -265,9 +283,7 @@ class SimBridgeNode(Node):
                 callback_group=cbg,
             )
         self.pub_reject = self.create_publisher(String, '/sim_bridge/rejections', REJECTION_QOS)
-        self.create_service(
-            ExecuteRollouts, '/sim_bridge/execute_rollouts', self._execute_rollouts, callback_group=self._rollout_group
-        )
+        self.create_service(ExecuteRollouts, '/sim_bridge/execute_rollouts', self._execute_rollouts, callback_group=cbg)
         self.create_timer(0.5, self._watch_loop, callback_group=cbg)
 
     def _watch_loop(self) -> None:
@@ -303,19 +319,20 @@ class SimBridgeNode(Node):
 
     def _on_trajectory(self, b: int, msg: JointTrajectory) -> None:
         try:
+            checked_command(msg, self.limits, 'joint_trajectory')
             names, times, pos, vel, acc = trajectory_fields(msg)
             q_now = self.measured(b)
             traj = validate_trajectory(names, times, pos, vel, acc, q_now, start_tolerance=self.start_tolerance)
             self._track(b, traj, q_now)
             self.get_logger().info(f'{self.arm_names[b]}: tracking {len(times)} points over {traj.times[-1]:.3g} s')
-        except TrajectoryRejected as exc:
+        except (TrajectoryRejected, RequestRefused) as exc:
             self._reject(b, str(exc))
         except Exception as exc:
             self._reject(b, f'{type(exc).__name__}: {exc}')
 
     def _on_hand_path(self, b: int, msg: Path) -> None:
         try:
-            times, points = checked_path(msg)
+            times, points = checked_path(msg, self.limits)
             self._loop.send('hand_path', b, HandPath(times, points, self.dt) if len(times) else None)
         except ValueError as exc:
             self.get_logger().warn(f'{self.arm_names[b]}: teacher path dropped: {exc}')
@@ -368,12 +385,15 @@ class SimBridgeNode(Node):
 
     def _execute_rollouts(self, request, response):
         try:
-            self._fill_rollouts(request, response)
+            with self._rollout_slot.claim():
+                self._fill_rollouts(request, response)
         except Exception as exc:
             response.success = False
-            response.message = f'{type(exc).__name__}: {exc}'
+            response.message = str(exc) if isinstance(exc, RequestRefused) else f'{type(exc).__name__}: {exc}'
             response.measured, response.tracking_rms, response.valid, response.rollout_messages = [], [], [], []
-            if self.context.ok() and not self._closing:
+            if isinstance(exc, (RequestRefused, TrajectoryRejected)):
+                self.get_logger().warning(f'execute_rollouts refused: {response.message}')
+            elif self.context.ok() and not self._closing:
                 self.get_logger().error(f'execute_rollouts failed: {response.message}')
             else:  # shutting down: the batch was cut short on purpose
                 self.get_logger().info(f'execute_rollouts stopped by shutdown: {response.message}')
@@ -381,25 +401,40 @@ class SimBridgeNode(Node):
 
     def _fill_rollouts(self, request, response) -> None:
         if len(request.rollouts) == 0:
-            raise ValueError('no rollouts in the request')
+            raise RequestRefused('no rollouts in the request')
+        self.limits.check('max_rollouts_per_batch', len(request.rollouts), 'rollouts')
         sample_dt = float(request.sample_dt)
         if not math.isfinite(sample_dt) or sample_dt < 0:
-            raise ValueError(f'sample_dt must be finite and >= 0, got {sample_dt}')
+            raise RequestRefused(f'sample_dt must be finite and >= 0, got {sample_dt}')
+        if 0 < sample_dt < self.dt:
+            raise RequestRefused(f'sample_dt {sample_dt:g} is shorter than the control period {self.dt:g} s')
+        simulated = 0.0
+        for index, r in enumerate(request.rollouts):
+            arms = [arm for arm in ('left', 'right') if len(getattr(r, arm).points) > 0]
+            if not arms:
+                raise RequestRefused(f'rollout {index} has no points for either arm')
+            missing = [arm for arm in arms if arm not in self.arm_names]
+            if missing:
+                raise RequestRefused(f'rollout {index} commands {missing[0]}, an arm this cell lacks')
+            longest = max(checked_command(getattr(r, arm), self.limits, f'rollout {index} {arm}') for arm in arms)
+            if sample_dt > longest > 0.0:
+                raise RequestRefused(f'sample_dt {sample_dt:g} s is longer than rollout {index} ({longest:g} s)')
+            simulated += longest
+        self.limits.check('max_batch_seconds', simulated, 'simulated seconds of the batch')
         batch = []
         for r in request.rollouts:
             rollout = {}
             for arm in ('left', 'right'):
                 traj = getattr(r, arm)
-                if len(traj.points) > 0:  # an arm this cell lacks is rejected by the engine
+                if len(traj.points) > 0:
                     rollout[arm] = ArmCommand(*trajectory_fields(traj))
             batch.append(rollout)
         hold = {arm: self.measured(b) for b, arm in enumerate(self.arm_names)}
         t0 = time.monotonic()
-        with self._rollout_lock:
-            if isinstance(self._rollouts, RolloutWorker):
-                results = self._rollouts.run(batch, sample_dt, hold, timeout=self.rollout_timeout)
-            else:
-                results = self._rollouts.run(batch, sample_dt, hold)
+        if isinstance(self._rollouts, RolloutWorker):
+            results = self._rollouts.run(batch, sample_dt, hold, timeout=self.rollout_timeout)
+        else:
+            results = self._rollouts.run(batch, sample_dt, hold)
         for res in results:
             out = BimanualTrajectory()
             if res.valid:

@@ -17,6 +17,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..kinematics import Cell
+from ..request_limits import at_most
 
 
 def declare(
@@ -90,3 +91,24 @@ def declare_cell(node: Node) -> Cell:
         l3=float(p('cell_l3', Cell.l3, 'right base z in the left base frame (m)', low=-5.0, high=5.0)),
         theta=float(p('cell_theta', Cell.theta, 'right base rotation about z (rad)', low=-math.pi, high=math.pi)),
     )
+
+
+class RequestLimits:
+    """A node's request limits, each a read-only integer parameter ``max_*`` (docs/design.md §11.3).
+
+    ``specs`` maps a parameter name to (default, description); ``check(name, value, what)``
+    refuses a request whose ``what`` is over the limit, naming the parameter.
+    """
+
+    def __init__(self, node: Node, specs: dict[str, tuple[int, str]]) -> None:
+        self._values = {
+            name: int(declare(node, name, default, description, low=1, high=2**62))
+            for name, (default, description) in specs.items()
+        }
+
+    def __getitem__(self, name: str) -> int:
+        return self._values[name]
+
+    def check(self, name: str, value: int | float, what: str) -> None:
+        """Raise RequestRefused if ``value`` is over the limit ``name``."""
+        at_most(what, value, self._values[name], name)

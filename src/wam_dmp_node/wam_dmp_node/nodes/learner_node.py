@@ -18,17 +18,24 @@ import traceback
 from functools import partial
 from pathlib import Path
 
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS, JOINT_NAMES
+from wam_cell_description.request_limits import OneAtATime, RequestRefused, in_range, readable_file, short_string
 from wam_cell_description.ros.node_main import run_node
-from wam_cell_description.ros.parameters import declare, declare_string_list
+from wam_cell_description.ros.parameters import RequestLimits, declare, declare_string_list
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN
 from wam_dmp_node.core.files.demo_sources import load_demonstrations, time_scaled
-from wam_dmp_node.core.files.episode_files import EpisodeFolder, learned_parameters, new_episode_id, resume
+from wam_dmp_node.core.files.episode_files import (
+    EpisodeFolder,
+    checkpoint_path,
+    learned_parameters,
+    new_episode_id,
+    resume,
+)
 from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.learning.tasks import get_task
 from wam_dmp_node.ros.backends import BackendError, RobotBackend, SimBackend
@@ -37,7 +44,18 @@ from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
 
 BACKENDS = ('kinematic', 'sim', 'robot')
+ARM_JOINTS = len(JOINT_NAMES)
 SHUTDOWN_WAIT = 10.0  # s for a running episode to stop and write its files when the node shuts down
+LEARNER_LIMITS = {
+    'max_updates': (1000, 'policy updates of one episode'),
+    'max_rollouts_per_update': (1000, 'rollouts of one policy update'),
+    'max_episode_rollouts': (100_000, 'rollouts of one episode (updates x rollouts per update)'),
+    'max_batch_values': (10_000_000, 'rollouts per update x samples x learned joints (the memory of one batch)'),
+    'max_demonstration_steps': (3000, 'samples of a file demonstration at demo_dt'),
+    'max_file_bytes': (64 * 1024 * 1024, 'size of a demonstration or checkpoint file (bytes)'),
+    'max_string_length': (4096, 'characters of a task, path, episode id or other text field'),
+}
+MAX_EPSILON = 10.0  # a REPS KL bound beyond this is no trust region at all
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -136,11 +154,13 @@ class LearnerNode(Node):
             low=0.0,
             high=1.0,
         )
+        self.limits = RequestLimits(self, LEARNER_LIMITS)
+        self._starting = OneAtATime('start_episode')
         self._lock = threading.Lock()
         self._running: _Running | None = None
         self._status: dict[str, EpisodeProgress] = {}
         self._last_id = ''
-        group = MutuallyExclusiveCallbackGroup()
+        group = ReentrantCallbackGroup()  # status and cancel answer while a start is being prepared
         self.progress_pub = self.create_publisher(EpisodeProgress, '~/progress', 10)
         self.result_pub = self.create_publisher(EpisodeResult, '~/episode_result', LATCHED)
         self.create_service(StartEpisode, '~/start_episode', self.start_episode, callback_group=group)
@@ -159,21 +179,24 @@ class LearnerNode(Node):
     # -- services -----------------------------------------------------------
 
     def start_episode(self, request: StartEpisode.Request, response: StartEpisode.Response):
-        with self._lock:
-            if self._running is not None:
-                return self._refuse(
-                    response, f'episode {self._running.episode_id} is running; cancel it or wait for its result'
-                )
-            try:
+        try:
+            with self._starting.claim():
+                current = self._running
+                if current is not None:
+                    raise RequestRefused(f'episode {current.episode_id} is running; cancel it or wait for its result')
                 running = self._prepare(request)
-            except (ValueError, OSError, KeyError) as error:
-                return self._refuse(response, str(error))
-            self._running = running
-            self._last_id = running.episode_id
-            running.thread = threading.Thread(
-                target=self._run, args=(running,), daemon=True, name=f'episode-{running.episode_id}'
-            )
-            running.thread.start()
+                with self._lock:
+                    self._running = running
+                    self._last_id = running.episode_id
+                running.thread = threading.Thread(
+                    target=self._run, args=(running,), daemon=True, name=f'episode-{running.episode_id}'
+                )
+                running.thread.start()
+        except (ValueError, OSError, KeyError, MemoryError) as error:
+            return self._refuse(response, str(error) or type(error).__name__)
+        except Exception as error:  # noqa: BLE001 - no exception may escape a callback
+            self.get_logger().error(traceback.format_exc())
+            return self._refuse(response, f'{type(error).__name__}: {error}')
         config = running.episode.config
         response.accepted = True
         response.episode_id = running.episode_id
@@ -187,7 +210,9 @@ class LearnerNode(Node):
 
     def cancel_episode(self, request: CancelEpisode.Request, response: CancelEpisode.Response):
         running = self._running
-        if running is None:
+        if len(request.episode_id) > self.limits['max_string_length']:
+            response.success, response.message = False, 'episode_id too long (parameter max_string_length)'
+        elif running is None:
             response.success, response.message = False, 'no episode is running'
         elif request.episode_id and request.episode_id != running.episode_id:
             response.success = False
@@ -201,7 +226,9 @@ class LearnerNode(Node):
     def get_status(self, request: GetEpisodeStatus.Request, response: GetEpisodeStatus.Response):
         episode_id = request.episode_id or self._last_id
         progress = self._status.get(episode_id)
-        if progress is None:
+        if len(episode_id) > self.limits['max_string_length']:
+            response.found, response.message = False, 'episode_id too long (parameter max_string_length)'
+        elif progress is None:
             response.found = False
             response.message = f'no episode {episode_id!r}' if episode_id else 'no episode yet'
         else:
@@ -213,12 +240,16 @@ class LearnerNode(Node):
 
     def _prepare(self, request: StartEpisode.Request) -> _Running:
         """Everything that can be checked before the episode starts; ValueError refuses the start."""
+        max_chars = self.limits['max_string_length']
+        for name in ('task', 'demo_file', 'algorithm', 'reduction', 'backend', 'resume_from'):
+            short_string(name, getattr(request, name), max_chars, 'max_string_length')
         backend = request.backend or 'kinematic'
         if backend not in BACKENDS:
             raise ValueError(f'unknown backend {backend!r}; choose one of {", ".join(BACKENDS)}')
         demo_time_scale = 1.0
         if request.resume_from:
-            episode, folder_path = resume(request.resume_from)
+            episode, folder_path = resume(self._resume_path(request.resume_from))
+            self._check_size(episode.config, episode.model.num_steps)
             episode_id = folder_path.name
             saved = json.loads((folder_path / 'config.json').read_text())
             demo_time_scale = float(saved.get('demo_time_scale', 1.0))
@@ -227,6 +258,7 @@ class LearnerNode(Node):
         else:
             if not request.task:
                 raise ValueError('no task given')
+            in_range('epsilon', request.epsilon, 0.0, MAX_EPSILON)
             config = EpisodeConfig(
                 task=request.task,
                 algorithm=request.algorithm or 'reps',
@@ -237,15 +269,20 @@ class LearnerNode(Node):
                 epsilon=request.epsilon,
                 seed=request.seed,
             )
-            config.resolve(get_task(config.task))
+            task = get_task(config.task)
+            resolved = config.resolve(task)
+            self._check_size(resolved, None)
             demos = None
             if request.demo_file:
-                task = get_task(config.task)
+                path = readable_file(request.demo_file, self.limits['max_file_bytes'], 'max_file_bytes', 'demo_file')
                 topics = {arm: self.joint_state_topics[arm] for arm in task.arms}
-                demos = load_demonstrations(request.demo_file, topics, self.demo_dt, self.joint_names)
+                demos = load_demonstrations(path, topics, self.demo_dt, self.joint_names)
+                for arm, demo in demos.items():
+                    self.limits.check('max_demonstration_steps', demo.num_steps, f'{arm} demonstration samples')
                 if backend != 'kinematic':
                     demos, demo_time_scale = self._within_limits(demos)
             episode = Episode(config, demonstrations=demos)
+            self._check_size(episode.config, episode.model.num_steps)
             episode_id = new_episode_id(config.task, config.seed)
             folder_path = self.output_dir / episode_id
         folder = EpisodeFolder(
@@ -262,6 +299,24 @@ class LearnerNode(Node):
         running = _Running(episode_id, episode, folder, backend)
         running.demo_time_scale = demo_time_scale
         return running
+
+    def _check_size(self, config: EpisodeConfig, num_steps: int | None) -> None:
+        """The episode's updates and rollouts, and (once the model is known) the memory of one batch."""
+        self.limits.check('max_updates', config.num_updates, 'num_updates')
+        self.limits.check('max_rollouts_per_update', config.rollouts_per_update, 'rollouts_per_update')
+        self.limits.check(
+            'max_episode_rollouts', config.num_updates * config.rollouts_per_update, 'rollouts of the episode'
+        )
+        if num_steps is not None:
+            values = config.rollouts_per_update * num_steps * ARM_JOINTS * len(ARMS)
+            self.limits.check('max_batch_values', values, 'values of one batch of rollouts')
+
+    def _resume_path(self, text: str) -> Path:
+        """A checkpoint file, or an episode folder (its checkpoint must be a readable file)."""
+        path = Path(text).expanduser()
+        target = checkpoint_path(path) if path.is_dir() else path
+        readable_file(str(target), self.limits['max_file_bytes'], 'max_file_bytes', 'resume_from')
+        return path
 
     def _within_limits(self, demos):
         """A demonstration faster than the arm is slowed down before the fit, or refused (time_scaling false)."""

@@ -26,8 +26,9 @@ from std_srvs.srv import Trigger
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS
+from wam_cell_description.request_limits import new_file, short_string
 from wam_cell_description.ros.node_main import run_node
-from wam_cell_description.ros.parameters import declare, declare_string_list
+from wam_cell_description.ros.parameters import RequestLimits, declare, declare_string_list
 from wam_dmp_node.core.files.mcap_types import canonical_type_name
 from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 from wam_learning_msgs.srv import StartRecording
@@ -114,6 +115,13 @@ class RecorderNode(Node):
                 high=3600.0,
             )
         )
+        self.limits = RequestLimits(
+            self,
+            {
+                'max_topics': (64, 'topics of one recording'),
+                'max_string_length': (4096, 'characters of the path or of a topic name'),
+            },
+        )
         autostart = bool(p('autostart', False, 'start recording the default topics at start-up'))
 
         self._writer: Optional[McapRecordingWriter] = None
@@ -197,9 +205,13 @@ class RecorderNode(Node):
         """Open a new file and subscribe; ValueError when the request cannot be served."""
         if self._writer is not None:
             raise ValueError(f'already recording to {self._writer.path}; stop it first')
+        max_chars = self.limits['max_string_length']
+        short_string('path', requested_path, max_chars, 'max_string_length')
         topics = topics or self.default_topics
+        self.limits.check('max_topics', len(topics), 'topics')
         names = []
         for topic in topics:
+            short_string('topic name', topic, max_chars, 'max_string_length')
             if not topic.strip():
                 raise ValueError('empty topic name in request')
             try:
@@ -208,9 +220,7 @@ class RecorderNode(Node):
                 raise ValueError(f'invalid topic name {topic!r}: {err}') from None
             if resolved not in names:
                 names.append(resolved)
-        path = self._resolve_path(requested_path)
-        if path.exists():
-            raise ValueError(f'{path} already exists; refusing to overwrite')
+        path = new_file(str(self._resolve_path(requested_path)))
         found = self._wait_for_types(names)
         classes = {t: message_class(type_name) for t, (type_name, _) in found.items()}
 

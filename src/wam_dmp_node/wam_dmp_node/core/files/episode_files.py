@@ -49,8 +49,8 @@ def resume(resume_from: str | Path, execute=None) -> tuple[Episode, Path]:
     path = checkpoint_path(resume_from)
     try:
         return load_checkpoint(path, execute=execute), path.parent
-    except (KeyError, OSError) as error:
-        raise ValueError(f'cannot read checkpoint {path}: {error}') from error
+    except Exception as error:  # noqa: BLE001 - a truncated or foreign file fails in many ways
+        raise ValueError(f'cannot read checkpoint {path}: {type(error).__name__}: {error}') from error
 
 
 class EpisodeFolder:

@@ -2,15 +2,19 @@
 
 Time is normalized by τ = Nt·dt (the thesis uses τ = 1 with T = 0:dt:1−dt).
 Integration is the semi-implicit Euler scheme of docs/design.md §4.4 (thesis 14–16), which
-is linear in the forcing term; the model therefore precomputes its impulse
-response once and generates any batch of rollouts with a few matrix products.
+is linear in the forcing term and time-invariant; the model therefore precomputes its impulse
+response once (one Euler run; the response to a kick at step m is the same sequence shifted by m,
+so the Nt x Nt response matrix is Toeplitz) and generates any batch of rollouts with a few matrix
+products.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
+from scipy.linalg import toeplitz
 
 from wam_dmp_node.core.learning.demonstration import Demonstration
 
@@ -106,6 +110,11 @@ def _euler_steps(
     return Rollouts(pos, vel, acc)
 
 
+def _lower_toeplitz(column: np.ndarray) -> np.ndarray:
+    """L[i, m] = column[i − m] for i >= m, else 0."""
+    return toeplitz(column, np.zeros_like(column))
+
+
 @dataclass(frozen=True, eq=False)
 class DmpModel:
     """A fitted d-DOF DMP (docs/design.md §4.2–4.5); build it with `fit_dmp`.
@@ -126,9 +135,10 @@ class DmpModel:
     theta0: np.ndarray
     target_forcing: np.ndarray
     fit_rms: float = float('nan')
-    # Impulse response of docs/design.md §4.4: state_i = free_i + Σ_m L[i, m] f_m per joint.
+    # Impulse response of docs/design.md §4.4: state_i = free_i + Σ_m L[i, m] f_m per joint,
+    # L[i, m] = h[i − m] (zero above the diagonal); h per position, velocity, acceleration.
     _free: Rollouts = field(init=False, repr=False)
-    _impulse: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False)
+    _kick: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False)
     _basis_response: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -144,14 +154,20 @@ class DmpModel:
             self.config,
         )
         zero = np.zeros(1)
-        unit = _euler_steps(zero, zero, zero, zero, np.eye(nt)[:, :, None], self.tau, self.dt, self.config)
-        # unit.positions[m, i, 0] is the response at step i to a unit f_m.
-        impulse = tuple(
-            np.ascontiguousarray(a[:, :, 0].T) for a in (unit.positions, unit.velocities, unit.accelerations)
-        )
+        kick = np.zeros((1, nt, 1))
+        kick[0, 0, 0] = 1.0
+        unit = _euler_steps(zero, zero, zero, zero, kick, self.tau, self.dt, self.config)
+        # Exactly the columns of an Euler run per kick: before its kick a run is exact zeros.
+        h = tuple(a[0, :, 0].copy() for a in (unit.positions, unit.velocities, unit.accelerations))
         object.__setattr__(self, '_free', Rollouts(free.positions[0], free.velocities[0], free.accelerations[0]))
-        object.__setattr__(self, '_impulse', impulse)
-        object.__setattr__(self, '_basis_response', tuple(L @ self.H for L in impulse))
+        object.__setattr__(self, '_kick', h)
+        # One Nt x Nt matrix at a time: the basis response is all integrate() needs.
+        object.__setattr__(self, '_basis_response', tuple(_lower_toeplitz(c) @ self.H for c in h))
+
+    @cached_property
+    def _impulse(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The three Nt x Nt response matrices L, built on the first integrate_forcing()."""
+        return tuple(_lower_toeplitz(c) for c in self._kick)
 
     @property
     def num_dofs(self) -> int:
