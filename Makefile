@@ -3,7 +3,7 @@ SHELL := /bin/bash
 ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 ENV := source $(ROOT)/scripts/env.sh
 
-.PHONY: setup build test demo bench clean
+.PHONY: setup build test fuzz demo bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -13,6 +13,10 @@ build:
 
 test: setup
 	@$(ENV) && bash scripts/run_tests.sh $(PYTEST_ARGS)
+
+# The fuzz suite randomized, 2000 examples per interface (make test runs a derandomized share).
+fuzz: setup
+	@$(ENV) && WAM_FUZZ_PROFILE=fuzz bash scripts/run_tests.sh tests/fuzz $(PYTEST_ARGS)
 
 demo: setup
 	@$(ENV) && python -m wam_bringup.demo --out $(ROOT)/results

@@ -1,14 +1,14 @@
 """What a driver's client feels of the live sim bridge's 500 Hz: lateness, missing ticks, real-time factor.
 
-Starts the installed ``sim_bridge`` (optionally the whole sim profile's load: rollout batches,
-the recorder and the virtual teacher; or two CPU hogs), subscribes to both arms' joint_states
-from this separate process and, for every message, takes its DDS source time (when the bridge
-wrote it) and the middleware's receive time (rclpy MessageInfo ``source_timestamp`` and
-``received_timestamp``). Stamps are the ticks' sim times k dt, so tick k's expected wall time is
-``offset + k dt`` with the offset the earliest seen; lateness is how much later than that a
-message was written (the targets) or received (reported beside: it adds this subscriber's own
-scheduling on a loaded machine), p50 / p99 / max; a tick is missing when its stamp never
-arrives, and the real-time factor is sim time over wall time.
+Starts the installed ``sim_bridge`` (optionally the whole sim profile's load: rollout batches, the
+recorder and the virtual teacher; two CPU hogs; or a flood of 1000 joint_trajectory commands a
+second), subscribes to both arms' joint_states from this separate process and, for every message,
+takes its DDS source time (when the bridge wrote it) and the middleware's receive time (rclpy
+MessageInfo ``source_timestamp`` and ``received_timestamp``). Stamps are the ticks' sim times k dt,
+so tick k's expected wall time is ``offset + k dt`` with the offset the earliest seen; lateness is
+how much later than that a message was written (the targets) or received (reported beside: it adds
+this subscriber's own scheduling on a loaded machine), p50 / p99 / max; a tick is missing when its
+stamp never arrives, and the real-time factor is sim time over wall time.
 Prints one line per scenario and writes benchmarks/results/joint_state_lateness.json.
 
 Usage: python benchmarks/bench_joint_state_lateness.py [--seconds 30] [--scenarios idle,hogs,...]
@@ -35,7 +35,7 @@ RESULTS = ROOT / 'benchmarks' / 'results'
 INSTALL = ROOT / 'ros_ws' / 'install'
 ARMS = ('left', 'right')
 TARGETS = {'idle': (2.5, 10.0), 'loaded': (4.0, None)}  # (p99 ms, max ms)
-SCENARIOS = ('idle', 'idle_rt', 'profile', 'profile_rt', 'hogs', 'hogs_rt')
+SCENARIOS = ('idle', 'idle_rt', 'profile', 'profile_rt', 'hogs', 'hogs_rt', 'flood', 'flood_rt')
 
 
 def _exe(package: str, name: str) -> str:
@@ -186,6 +186,8 @@ def run(scenario: str, seconds: float) -> dict:
             procs.append(_start([sys.executable, __file__, '--rollout-load', str(seconds + 5.0)]))
         elif load == 'hogs':
             procs += [_start([sys.executable, '-c', 'while 1: pass']) for _ in range(2)]
+        elif load == 'flood':  # 1000 joint_trajectory commands a second on the left arm
+            procs.append(_start([sys.executable, __file__, '--flood-load', str(seconds + 5.0)]))
         for arm in ARMS:
             samples[arm].clear()
         t0 = time.monotonic()
@@ -250,14 +252,50 @@ def rollout_load(seconds: float) -> None:
     rclpy.try_shutdown()
 
 
+def flood_load(seconds: float) -> None:
+    """Publish 1000 joint_trajectory commands a second to the left arm: 9 of 10 invalid (NaN), 1 a small move."""
+    import rclpy
+    from trajectory_msgs.msg import JointTrajectory
+
+    from wam_cell_description.kinematics import JOINT_NAMES
+    from wam_cell_description.motion import sampled_min_jerk_move
+    from wam_cell_description.ros.conversions import trajectory_msg
+    from wam_sim_bridge.core.world import default_start
+
+    rclpy.init()
+    node = rclpy.create_node('flood_load')
+    publisher = node.create_publisher(JointTrajectory, '/left/wam/joint_trajectory', 10)
+    start = default_start()
+    step = np.array([0.02, 0.02, 0.02, -0.02, 0.02, 0.02, 0.02])
+    positions, velocities = sampled_min_jerk_move(start, start + step, 0.4, 0.02)
+    valid = trajectory_msg(JOINT_NAMES, np.linspace(0.0, 0.4, len(positions)), positions, velocities)
+    invalid = trajectory_msg(JOINT_NAMES, np.linspace(0.0, 0.4, len(positions)), positions, velocities)
+    invalid.points[3].positions[2] = float('nan')
+    end = time.monotonic() + seconds
+    sent = 0
+    while time.monotonic() < end:
+        second = time.monotonic()
+        for i in range(1000):
+            publisher.publish(valid if i % 10 == 9 else invalid)
+            sent += 1
+            time.sleep(max(0.0, second + (i + 1) / 1000.0 - time.monotonic()))
+    print(f'flood: {sent} commands in {seconds:g} s', file=sys.stderr)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--seconds', type=float, default=30.0)
     parser.add_argument('--scenarios', default=','.join(SCENARIOS))
     parser.add_argument('--rollout-load', type=float, metavar='SECONDS', help=argparse.SUPPRESS)
+    parser.add_argument('--flood-load', type=float, metavar='SECONDS', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.rollout_load:
         rollout_load(args.rollout_load)
+        return 0
+    if args.flood_load:
+        flood_load(args.flood_load)
         return 0
     results = []
     for scenario in args.scenarios.split(','):

@@ -121,7 +121,8 @@ def learn(client: CellClient, demo_file: Path, reduction: str, backend: str, bud
     if not response.accepted:
         raise RuntimeError(f'/learner/start_episode refused {reduction}: {response.message}')
     log(f'episode {response.episode_id}: {response.message}')
-    result = client.wait_result(response.episode_id, 1800.0, alive=alive)
+    # A slow 2-core machine takes about 100 s per update of the sim episode: bound the wait at 90 min.
+    result = client.wait_result(response.episode_id, 5400.0, alive=alive)
     log(
         f'  {result.state}: reward of the mean {result.initial_reward:+.5f} -> {result.final_reward:+.5f} '
         f'after {result.rollouts_done} rollouts'

@@ -1,4 +1,4 @@
-"""Bounds every request is checked against before anything is allocated (docs/design.md §11.3).
+"""Bounds every request is checked against before anything is allocated (docs/design.md §11, "Request bounds").
 
 A node declares each limit as a parameter (:class:`wam_cell_description.ros.parameters.RequestLimits`);
 a refusal names what was too big, the limit and the parameter that sets it. The checks here are

@@ -24,6 +24,9 @@ from . import kinematics as kin
 # Relative slack on velocity limits: a spline through valid samples may
 # overshoot the sampled velocity by rounding, not by design.
 VELOCITY_TOLERANCE = 1e-6
+# Slack on the joint limits (rad): an arm held at a limit measures a hair beyond it (2e-7 rad in the
+# sim), and a command that starts at the measured pose must not be refused for that.
+POSITION_TOLERANCE = 1e-6
 # Max |q_first - q_measured| per joint (rad); OWD's ``closeto`` uses 0.1-0.4.
 DEFAULT_START_TOLERANCE = 0.05
 
@@ -113,7 +116,7 @@ def validate_trajectory(
     v = None if v is None else v[:, order]
     a = None if a is None else a[:, order]
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
-    bad = (q < lower) | (q > upper)
+    bad = (q < lower - POSITION_TOLERANCE) | (q > upper + POSITION_TOLERANCE)
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise TrajectoryRejected(

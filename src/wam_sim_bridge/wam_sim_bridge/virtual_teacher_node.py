@@ -85,7 +85,14 @@ class VirtualTeacherNode(Node):
             p('path_rate', 100.0, 'samples per second of the sent hand path (Hz)', low=1.0, high=1000.0)
         )
         self.lead = float(
-            p('lead_time', 1.0, 'the path starts this long after it is sent (s, sim time)', low=0.01, high=60.0)
+            p(
+                'lead_time',
+                3.0,
+                'the path starts this long after it is sent (s, sim time): longer than the lag of this '
+                "node's /clock on a loaded machine (1.6 s seen with a demo and a test run on two cores)",
+                low=0.01,
+                high=60.0,
+            )
         )
         self.prepare_speed = float(
             p(

@@ -94,7 +94,7 @@ def declare_cell(node: Node) -> Cell:
 
 
 class RequestLimits:
-    """A node's request limits, each a read-only integer parameter ``max_*`` (docs/design.md §11.3).
+    """A node's request limits, each a read-only integer parameter ``max_*`` (docs/design.md §11, "Request bounds").
 
     ``specs`` maps a parameter name to (default, description); ``check(name, value, what)``
     refuses a request whose ``what`` is over the limit, naming the parameter.

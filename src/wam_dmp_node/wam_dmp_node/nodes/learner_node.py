@@ -366,7 +366,10 @@ class LearnerNode(Node):
             if backend is not None:
                 executed = backend(episode.mean_trajectories())
         except BackendError as error:
-            state, message = EpisodeProgress.STATE_FAILED, f'backend failed: {error}; checkpoint kept'
+            if running.cancel.is_set() or not self.context.ok():  # cancelled or shut down mid-batch
+                state, message = EpisodeProgress.STATE_CANCELLED, f'stopped during a batch ({error}); checkpoint kept'
+            else:
+                state, message = EpisodeProgress.STATE_FAILED, f'backend failed: {error}; checkpoint kept'
         except Exception as error:  # noqa: BLE001 - an episode must end with a result, whatever broke
             self.get_logger().error(traceback.format_exc())
             state, message = EpisodeProgress.STATE_FAILED, f'{type(error).__name__}: {error}; checkpoint kept'

@@ -47,8 +47,11 @@ class BackendError(RuntimeError):
 SIM_WALL_PER_SIMULATED_SECOND = 10.0  # the sim backend's wait: execute_timeout + this x simulated time
 
 
-def _wait(future, timeout: float, alive=lambda: True, what: str = 'call') -> object:
-    """Block this (non-executor) thread until the future is done, the timeout passes, or alive() fails."""
+def _wait(future, timeout: float, alive=lambda: True, what: str = 'call', context=None) -> object:
+    """Block this (non-executor) thread until the future is done, the timeout passes, or alive() fails.
+
+    With ``context``, a context shut down meanwhile (the node stopping) ends the wait as well.
+    """
     done = threading.Event()
     future.add_done_callback(lambda _: done.set())
     deadline = time.monotonic() + timeout
@@ -56,7 +59,17 @@ def _wait(future, timeout: float, alive=lambda: True, what: str = 'call') -> obj
         if time.monotonic() > deadline:
             future.cancel()
             raise BackendError(f'{what} timed out after {timeout:.1f} s')
-        if not alive():
+        if context is not None and not context.ok():
+            future.cancel()
+            raise BackendError(f'{what}: the node is shutting down')
+        try:
+            server_there = alive()
+        except Exception:  # noqa: BLE001 - the context went down between the check above and here
+            if context is not None and not context.ok():
+                future.cancel()
+                raise BackendError(f'{what}: the node is shutting down') from None
+            raise
+        if not server_there:
             future.cancel()
             raise BackendError(f'{what}: the server went away')
     if future.exception() is not None:
@@ -103,6 +116,7 @@ class SimBackend:
             timeout,
             self.client.service_is_ready,
             f'{self.service} ({len(request.rollouts)} rollouts)',
+            self.node.context,
         )
         if not response.success:
             raise BackendError(f'{self.service} refused the batch: {response.message}')

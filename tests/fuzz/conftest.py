@@ -1,0 +1,51 @@
+"""Hypothesis profiles of the fuzz suite and its report of accepted / refused requests per interface.
+
+``ci`` (the default, in ``make test``): derandomized, no example database, a time-boxed number of
+examples per interface, so CI cannot flake. ``fuzz`` (``make fuzz``): randomized, at least 2000
+examples per interface. WAM_FUZZ_PROFILE picks one; WAM_FUZZ_EXAMPLES overrides the count.
+"""
+
+import collections
+import os
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+EXAMPLES = {'ci': 15, 'fuzz': 2000}
+PROFILE = os.environ.get('WAM_FUZZ_PROFILE', 'ci')
+if PROFILE not in EXAMPLES:
+    raise ValueError(f'WAM_FUZZ_PROFILE must be one of {sorted(EXAMPLES)}, got {PROFILE!r}')
+_common = dict(
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much],
+    max_examples=int(os.environ.get('WAM_FUZZ_EXAMPLES', EXAMPLES[PROFILE])),
+)
+settings.register_profile('ci', derandomize=True, **_common)
+settings.register_profile('fuzz', derandomize=False, **_common)
+settings.load_profile(PROFILE)
+
+# interface -> outcome ('accepted' / 'refused') -> count.
+_COUNTS: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+
+
+@pytest.fixture(scope='session')
+def fuzz_counts():
+    """count(interface, accepted) records one answered request for the summary."""
+
+    def count(interface: str, accepted: bool) -> None:
+        _COUNTS[interface]['accepted' if accepted else 'refused'] += 1
+
+    return count
+
+
+def pytest_terminal_summary(terminalreporter):
+    """One line per interface: how many requests were sent, accepted and refused."""
+    if not _COUNTS:
+        return
+    terminalreporter.section(f'fuzzed requests (profile {PROFILE})')
+    for interface, counts in sorted(_COUNTS.items()):
+        total = sum(counts.values())
+        terminalreporter.write_line(
+            f'{interface:32s} {total:6d} requests: {counts["accepted"]:6d} accepted, {counts["refused"]:6d} refused'
+        )
