@@ -705,3 +705,29 @@ def test_a_flood_of_commands_leaves_the_arm_on_the_last_valid_one(cell):
     for arm in ARMS:
         _driver_call(cell, arm, driver.GO_HOME, None)
     cell.arms_at_rest(30.0)
+
+
+def test_the_reported_cases_are_refused_up_front(cell):
+    """The requests that once killed, froze or exhausted a node: each refused at once, naming its limit."""
+    base = _base_parameters()
+    tiny_dt = type(base)(**{name: getattr(base, name) for name in base.get_fields_and_field_types()})
+    tiny_dt.dt = 1e-9  # 10^9 steps: once a 74.5 GiB allocation that killed the dmp node
+    huge_goal = type(base)(**{name: getattr(base, name) for name in base.get_fields_and_field_types()})
+    huge_goal.goal = [1e308] * 7  # once accepted
+    cases = [
+        ('generate', GenerateTrajectory.Request(parameters=[tiny_dt]), 'max_trajectory_steps'),
+        ('generate', GenerateTrajectory.Request(parameters=[huge_goal]), 'joint limits'),
+        (
+            'learn',
+            StartEpisode.Request(task='via_point', num_updates=2**32 - 1, rollouts_per_update=2**32 - 1),
+            'max_updates',
+        ),
+        ('fit', FitDemonstration.Request(demonstration=_demonstration(100_000, 200.0)), 'max_demonstration_points'),
+        ('rollouts', ExecuteRollouts.Request(rollouts=[BimanualTrajectory()], sample_dt=0.0), 'no points'),
+    ]
+    for kind, request, reason in cases:
+        points = len(request.demonstration.points) if kind == 'fit' else 0
+        response, took = cell.ask(kind, request, ANSWER_BOUND + PER_POINT * points)
+        accepted = getattr(response, 'success', getattr(response, 'accepted', None))
+        assert accepted is False and reason in response.message, (kind, response.message)
+    cell.alive()
