@@ -41,10 +41,10 @@ import numpy as np  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 try:
-    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
+    from wam_dmp_node.core.learning import Episode, EpisodeConfig, UpdateRecord
 except ImportError:  # plain checkout without the workspace overlay
     sys.path.insert(0, str(ROOT / 'src' / 'wam_dmp_node'))
-    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
+    from wam_dmp_node.core.learning import Episode, EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.learning.tasks import ARMS, Task, get_task  # noqa: E402
 from wam_dmp_node.core.plots.curves import median_curve, plot_learning_curves, rollouts_to_threshold, threshold  # noqa: E402
 

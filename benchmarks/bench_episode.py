@@ -24,10 +24,10 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 try:
-    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig
+    from wam_dmp_node.core.learning import Episode, EpisodeConfig
 except ImportError:  # plain checkout without the workspace overlay
     sys.path.insert(0, str(ROOT / 'src' / 'wam_dmp_node'))
-    from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig
+    from wam_dmp_node.core.learning import Episode, EpisodeConfig
 
 TARGET_S = 1.0
 RESULTS = ROOT / 'benchmarks' / 'results' / 'episode.json'

@@ -5,10 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+from wam_dmp_node.core.files.checkpoints import load_checkpoint, save_checkpoint
+from wam_dmp_node.core.learning import Episode, EpisodeConfig, KinematicBackend
 from wam_dmp_node.core.learning.coordination import project, projection_matrix
 from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
 from wam_dmp_node.core.learning.dmp import Rollouts
-from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, load_checkpoint
 from wam_dmp_node.core.learning.policy import reps_weights, weighted_gaussian
 from wam_dmp_node.core.plots.curves import read_csv, rollouts_to_threshold, threshold, write_csv
 
@@ -113,11 +114,13 @@ def test_checkpoint_resume_is_bit_identical(tmp_path, reduction, task, params):
     stops = iter([False, False, False, True])
     first.run(should_stop=lambda: next(stops))
     assert len(first.records) == 3
-    first.save_checkpoint(tmp_path / 'ck.npz')
+    save_checkpoint(first, tmp_path / 'ck.npz')
     resumed = load_checkpoint(tmp_path / 'ck.npz')
-    seen = []
-    resumed.run(progress=seen.append)
+    assert resumed.initial_reward == straight.initial_reward
+    seen, calls = [], []
+    resumed.run(_Counting(calls), progress=seen.append)
     assert [r.update for r in seen] == [4, 5, 6]
+    assert len(calls) == 3  # the batch executed before the stop is in the checkpoint, not executed again
     assert _strip(resumed.records) == _strip(straight.records)
     np.testing.assert_array_equal(resumed.policy.mean, straight.policy.mean)
     np.testing.assert_array_equal(resumed.policy.cov, straight.policy.cov)
@@ -131,21 +134,39 @@ def test_checkpoint_resume_is_bit_identical(tmp_path, reduction, task, params):
         Episode(dataclasses.replace(cfg, seed=12)).load_state_dict(first.state_dict())
 
 
+class _Counting(KinematicBackend):
+    """The kinematic backend, counting the rollouts of each call."""
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def __call__(self, trajectories):
+        self.calls.append(trajectories['left'].positions.shape[0])
+        return trajectories
+
+
 def test_execute_backend_and_passed_demonstrations(tmp_path):
-    calls = []
+    calls, sent = [], []
 
     def lagging(trajectories):
         # A backend whose measured joints lag the plan by one step.
         calls.append(trajectories['left'].positions.shape[0])
         r = trajectories['left']
+        sent.append(r.positions[-1].copy())
         lag = np.concatenate([r.positions[:, :1], r.positions[:, :-1]], axis=1)
         return {'left': Rollouts(lag, r.velocities, r.accelerations)}
 
-    cfg = EpisodeConfig(task='via_point', num_updates=2, rollouts_per_update=10)
-    plain, measured = Episode(cfg), Episode(cfg, execute=lagging)
+    cfg = EpisodeConfig(task='via_point', num_updates=3, rollouts_per_update=10)
+    plain, measured = Episode(cfg), Episode(cfg)
+    assert np.isnan(measured.initial_reward)  # measured with the first batch
+    plain.run()
+    measured.run(lagging)
     assert measured.initial_reward != plain.initial_reward  # the mean goes through the backend too
-    measured.run()
-    assert calls == [1, 10, 1, 10, 1]
+    # One call per update: the rollouts of the next update ride with the mean of the one just made.
+    assert calls == [11, 11, 11, 1]
+    np.testing.assert_array_equal(sent[-1], measured.mean_trajectories()['left'].positions[0])
+    np.testing.assert_array_equal(measured.mean_measured['left'].positions[0, 1:], sent[-1][:-1])
+    assert [r.mean_reward for r in measured.records] != [r.mean_reward for r in plain.records]
     demo = min_jerk_demonstration(np.zeros(7), np.full(7, 0.5))
     own = Episode(cfg, demonstrations={'left': demo})
     np.testing.assert_allclose(own.mean_trajectories()['left'].positions[0, -1], 0.5, atol=0.02)
@@ -191,19 +212,17 @@ def test_symmetric_rollouts_whose_follower_fails_are_rejected():
         return trajectories
 
     ep = Episode(
-        EpisodeConfig(
-            task='symmetric_via_points', reduction='symmetry', rollouts_per_update=12, sigma_f_sq=0.0, seed=5
-        ),
-        execute=record,
+        EpisodeConfig(task='symmetric_via_points', reduction='symmetry', rollouts_per_update=12, sigma_f_sq=0.0, seed=5)
     )
     ep.follower_map = _RejectEvery3rd(ep.follower_map)
     policy0, omega0 = ep.policy, ep.omega
     clone = np.random.default_rng()
     clone.bit_generator.state = ep.rng.bit_generator.state
     samples = policy0.sample(clone, 12)
-    rec = ep.step()
-    # Invalid rollouts are not executed, get NaN and so weight 0 (docs/design.md §5.3, 7.3).
-    assert executed[-2:] == [8, 1] and rec.num_valid == 8
+    rec = ep.step(record)
+    # Invalid rollouts are not executed, get NaN and so weight 0 (docs/design.md §5.3, 7.3):
+    # each call holds the 8 valid rollouts of a batch and the mean.
+    assert executed == [9, 9] and rec.num_valid == 8
     invalid = np.zeros(12, dtype=bool)
     invalid[1::3] = True
     assert np.isnan(ep.last_rewards[invalid]).all() and np.isfinite(ep.last_rewards[~invalid]).all()

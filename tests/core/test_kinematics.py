@@ -145,7 +145,7 @@ def test_ik_null_space_pulls_toward_rest_posture():
     target = kin.flange_positions(q_goal)
     rest = q_goal + rng.uniform(-0.3, 0.3, 7)
     free = kin.inverse_kinematics(target, q_goal + 0.3)
-    pulled = kin.inverse_kinematics(target, q_goal + 0.3, q_rest=rest, max_iters=400)
+    pulled = kin.inverse_kinematics(target, q_goal + 0.3, q_rest=rest, settings=kin.IkSettings(max_iters=400))
     assert free.success and pulled.success
     path_q, ok, _ = kin.ik_path(np.repeat(target[None], 60, axis=0), pulled.q, q_rest=rest)
     assert ok

@@ -5,7 +5,8 @@ import pytest
 
 from wam_cell_description.kinematics import Cell, forward_kinematics
 from wam_dmp_node.core.learning.dmp import Rollouts
-from wam_dmp_node.core.learning.tasks import TASKS, get_task, load_config
+from wam_dmp_node.core.learning.task_config import load_config
+from wam_dmp_node.core.learning.tasks import TASKS, get_task
 
 
 def _rollouts(rng, k, nt, scale=0.3, offset=None):
@@ -76,7 +77,7 @@ def test_via_point_reward_is_eq39():
 
 
 def test_multi_profile_demo():
-    """Per-joint windows and excursions (tasks.staggered_min_jerk): C2 profiles with the stated shape."""
+    """Per-joint windows and excursions (demonstration.staggered_min_jerk): C2 profiles with the stated shape."""
     base = get_task('midpoint_via_points')
     spec = dict(base.params['demo'])
     plain = base.demonstrations()['left']

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from ros_harness import wait_until
 
-from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig
+from wam_dmp_node.core.learning import Episode, EpisodeConfig
 
 EPISODE_FILES = (
     'config.json',

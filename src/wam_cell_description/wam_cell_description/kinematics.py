@@ -153,15 +153,26 @@ class IkResult(NamedTuple):
     error: float | np.ndarray
 
 
+@dataclass(frozen=True)
+class IkSettings:
+    """Damped least-squares IK settings: position tolerance (m), iterations, initial damping, null-space gain."""
+
+    tol: float = 1e-5
+    max_iters: int = 200
+    damping: float = 0.05
+    null_gain: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not (self.tol > 0 and self.damping > 0 and self.max_iters >= 1):
+            raise ValueError('IK tol and damping must be positive and max_iters >= 1')
+
+
 def _ik_batch(
     targets: np.ndarray,
     q0: np.ndarray,
     q_rest: np.ndarray | None,
     base: np.ndarray,
-    tol: float,
-    max_iters: int,
-    damping: float,
-    null_gain: float,
+    settings: IkSettings,
     min_iters: int,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Damped least-squares position IK on a batch (B, 3) of independent targets.
@@ -174,6 +185,7 @@ def _ik_batch(
     null-space term k (q_rest - q) uses the exact projector I - J^+ J so it
     does not disturb the converged position.
     """
+    tol, damping, null_gain = settings.tol, settings.damping, settings.null_gain
     B = targets.shape[0]
     q = np.clip(q0, JOINT_LOWER, JOINT_UPPER)
     err_vec = targets - flange_positions(q, base)
@@ -185,7 +197,7 @@ def _ik_batch(
     eye7 = np.eye(7)
     at_edge = 1e-9
     max_step = 0.5  # rad; bounds a step taken from a badly conditioned Jacobian
-    for it in range(max_iters):
+    for it in range(settings.max_iters):
         work = (err >= tol) & (lam < lam_max)
         if it < min_iters:
             work |= lam < lam_max
@@ -237,10 +249,7 @@ def inverse_kinematics(
     q_init: np.ndarray,
     q_rest: np.ndarray | None = None,
     base: np.ndarray | None = None,
-    tol: float = 1e-5,
-    max_iters: int = 200,
-    damping: float = 0.05,
-    null_gain: float = 0.1,
+    settings: IkSettings = IkSettings(),
     restarts: int = 6,
 ) -> IkResult:
     """Position-only damped least-squares IK of the flange, within joint limits.
@@ -258,10 +267,11 @@ def inverse_kinematics(
     n = flat.shape[0]
     q0 = np.broadcast_to(_as_q(q_init), batch + (7,)).reshape(n, 7)
     rest = None if q_rest is None else np.broadcast_to(_as_q(q_rest), batch + (7,)).reshape(n, 7)
-    if tol <= 0 or max_iters < 1 or damping <= 0 or restarts < 0:
-        raise ValueError('tol and damping must be positive, max_iters >= 1 and restarts >= 0')
+    if restarts < 0:
+        raise ValueError(f'restarts must be >= 0, got {restarts}')
+    tol = settings.tol
     base = _as_base(base)
-    q, err = _ik_batch(flat, q0, rest, base, tol, max_iters, damping, null_gain, 0)
+    q, err = _ik_batch(flat, q0, rest, base, settings, 0)
     seeds = ([] if rest is None else [rest]) + [np.broadcast_to(HOME, (n, 7))]
     rng = np.random.default_rng(0)
     while len(seeds) < restarts:
@@ -271,7 +281,7 @@ def inverse_kinematics(
         if idx.size == 0:
             break
         sub_rest = None if rest is None else rest[idx]
-        q_s, e_s = _ik_batch(flat[idx], seed[idx], sub_rest, base, tol, max_iters, damping, null_gain, 0)
+        q_s, e_s = _ik_batch(flat[idx], seed[idx], sub_rest, base, settings, 0)
         better = e_s < err[idx]
         q[idx[better]], err[idx[better]] = q_s[better], e_s[better]
     q, err = q.reshape(batch + (7,)), err.reshape(batch)
@@ -286,10 +296,7 @@ def ik_path(
     q_init: np.ndarray,
     q_rest: np.ndarray | None = None,
     base: np.ndarray | None = None,
-    tol: float = 1e-5,
-    max_iters: int = 200,
-    damping: float = 0.05,
-    null_gain: float = 0.1,
+    settings: IkSettings = IkSettings(),
     stop_on_failure: bool = False,
 ) -> tuple[np.ndarray, bool | np.ndarray, float | np.ndarray]:
     """IK along a Cartesian path, each step warm-started from the previous one (docs/design.md §7.3).
@@ -322,14 +329,12 @@ def ik_path(
     alive = np.arange(B)
     for t in range(Nt):
         rest_t = None if rest is None else rest[alive, t]
-        q[alive], errs[alive, t] = _ik_batch(
-            flat[alive, t], q[alive], rest_t, base, tol, max_iters, damping, null_gain, 1
-        )
+        q[alive], errs[alive, t] = _ik_batch(flat[alive, t], q[alive], rest_t, base, settings, 1)
         out[:, t] = q
         if stop_on_failure:
-            alive = alive[errs[alive, t] < tol]
+            alive = alive[errs[alive, t] < settings.tol]
     max_err = errs.max(axis=-1).reshape(batch)
-    ok = max_err < tol
+    ok = max_err < settings.tol
     out = out.reshape(batch + (Nt, 7))
     if not batch:
         return out, bool(ok), float(max_err)
@@ -392,6 +397,10 @@ class Cell:
         return abs(self.l3) < 1e-12
 
 
+# Linear part of the joint mirror map (docs/design.md §3.2): velocities and accelerations map by these signs.
+MIRROR_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+
+
 def mirror_joint_map(q: np.ndarray, cell: Cell | None = None) -> np.ndarray:
     """Joint-space mirror of docs/design.md §3.2: q_R = (pi - q1, q2, -q3, q4, -q5, q6, -q7).
 
@@ -407,7 +416,7 @@ def mirror_joint_map(q: np.ndarray, cell: Cell | None = None) -> np.ndarray:
     if not cell.has_joint_mirror:
         raise ValueError("the cell's bases are at different heights: no joint-space mirror exists")
     phi = np.arctan2(cell.l2, cell.l1)
-    out = q * np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    out = q * MIRROR_SIGNS
     q1 = np.pi + 2.0 * phi - cell.theta - q[..., 0]
     out[..., 0] = np.pi - np.mod(np.pi - q1, 2.0 * np.pi)
     return out

@@ -26,15 +26,10 @@ from pathlib import Path  # noqa: E402
 from typing import Sequence, TextIO  # noqa: E402
 
 from wam_cell_description import driver_interface as driver  # noqa: E402
+from wam_dmp_node.core.files.checkpoints import load_checkpoint, save_checkpoint  # noqa: E402
 from wam_dmp_node.core.files.demo_sources import load_demonstrations  # noqa: E402
-from wam_dmp_node.core.learning.episode import (
-    ALGORITHMS,
-    REDUCTIONS,
-    Episode,
-    EpisodeConfig,
-    UpdateRecord,
-    load_checkpoint,
-)  # noqa: E402
+from wam_dmp_node.core.learning.episode import Episode  # noqa: E402
+from wam_dmp_node.core.learning.episode_config import ALGORITHMS, REDUCTIONS, EpisodeConfig, UpdateRecord  # noqa: E402
 from wam_dmp_node.core.learning.tasks import TASKS, get_task  # noqa: E402
 from wam_dmp_node.core.plots.curves import plot_learning_curves, write_csv  # noqa: E402
 
@@ -96,7 +91,7 @@ def _run(episode: Episode, quiet: bool, checkpoint: Path) -> list[UpdateRecord]:
     bar = None if quiet else ProgressBar(episode.config.method, episode.config.num_updates)
 
     def progress(record: UpdateRecord) -> None:
-        episode.save_checkpoint(checkpoint)
+        save_checkpoint(episode, checkpoint)
         if bar is not None:
             bar(record)
 

@@ -36,10 +36,12 @@ from wam_dmp_node.core.files.episode_files import (
     new_episode_id,
     resume,
 )
-from wam_dmp_node.core.learning.episode import Episode, EpisodeConfig, UpdateRecord
+from wam_dmp_node.core.learning.backend import KinematicBackend
+from wam_dmp_node.core.learning.episode import Episode
+from wam_dmp_node.core.learning.episode_config import EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.learning.tasks import get_task
 from wam_dmp_node.ros.backends import BackendError, RobotBackend, SimBackend
-from wam_dmp_node.ros.conversions import parameters_to_msg
+from wam_dmp_node.ros.conversions import episode_progress_msg, episode_result_msg
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
 
@@ -348,23 +350,21 @@ class LearnerNode(Node):
                 self.state_timeout,
                 self.start_tolerance,
             )
-        return None
+        return KinematicBackend()
 
     def _run(self, running: _Running) -> None:
         episode = running.episode
         backend = self._backend(running.backend_name, episode.model.dt, episode.task.arms)
-        state, message, executed = EpisodeProgress.STATE_SUCCEEDED, 'finished', None
+        state, message = EpisodeProgress.STATE_SUCCEEDED, 'finished'
         try:
-            if backend is not None:
-                episode.execute = backend
-                if not episode.records:
-                    episode.initial_reward = episode.mean_reward()
             self._publish_progress(running, None, EpisodeProgress.STATE_RUNNING, 'started')
-            episode.run(progress=lambda record: self._after_update(running, record), should_stop=running.cancel.is_set)
+            episode.run(
+                backend,
+                progress=lambda record: self._after_update(running, record),
+                should_stop=running.cancel.is_set,
+            )
             if running.cancel.is_set() and not episode.done:
                 state, message = EpisodeProgress.STATE_CANCELLED, f'cancelled after {len(episode.records)} updates'
-            if backend is not None:
-                executed = backend(episode.mean_trajectories())
         except BackendError as error:
             if running.cancel.is_set() or not self.context.ok():  # cancelled or shut down mid-batch
                 state, message = EpisodeProgress.STATE_CANCELLED, f'stopped during a batch ({error}); checkpoint kept'
@@ -374,9 +374,8 @@ class LearnerNode(Node):
             self.get_logger().error(traceback.format_exc())
             state, message = EpisodeProgress.STATE_FAILED, f'{type(error).__name__}: {error}; checkpoint kept'
         finally:
-            episode.execute = None
-            if backend is not None:
-                backend.close()
+            backend.close()
+        executed = None if isinstance(backend, KinematicBackend) else episode.mean_measured
         self._finish(running, state, message, executed)
 
     def _after_update(self, running: _Running, record: UpdateRecord) -> None:
@@ -398,21 +397,18 @@ class LearnerNode(Node):
             message = f'{message}; writing the episode files failed: {error}'
             summary = {'rollouts_done': episode.records[-1].rollouts if episode.records else 0}
         last = episode.records[-1] if episode.records else None
-        result = EpisodeResult()
+        result = episode_result_msg(
+            episode,
+            running.episode_id,
+            state,
+            message,
+            backend=running.backend_name,
+            rollouts_done=int(summary['rollouts_done']),
+            demo_time_scale=running.demo_time_scale,
+            output_dir=str(running.folder.folder.resolve()),
+            learned=learned,
+        )
         result.stamp = self.get_clock().now().to_msg()
-        result.episode_id, result.state, result.message = running.episode_id, state, message
-        config = episode.config
-        result.task, result.algorithm, result.reduction = config.task, config.algorithm, config.reduction
-        result.backend = running.backend_name
-        result.updates_done = len(episode.records)
-        result.rollouts_done = int(summary['rollouts_done'])
-        result.demo_time_scale = float(running.demo_time_scale)
-        result.initial_reward = float(episode.initial_reward)
-        result.final_reward = float(last.mean_reward if last else episode.initial_reward)
-        result.mean_rewards = [float(r.mean_reward) for r in episode.records]
-        result.output_dir = str(running.folder.folder.resolve())
-        result.learned_arms = list(learned)
-        result.learned = [parameters_to_msg(p) for p in learned.values()]
         with self._lock:  # free before announcing: whoever reads the result may start the next episode
             self._running = None
         self._publish_progress(running, last, state, message)
@@ -424,21 +420,8 @@ class LearnerNode(Node):
         )
 
     def _publish_progress(self, running: _Running, record: UpdateRecord | None, state: str, message: str) -> None:
-        msg = EpisodeProgress()
+        msg = episode_progress_msg(running.episode, running.episode_id, record, state, message)
         msg.stamp = self.get_clock().now().to_msg()
-        msg.episode_id, msg.state, msg.message = running.episode_id, state, message
-        config = running.episode.config
-        msg.num_updates = config.num_updates
-        if record is None:
-            msg.mean_reward = float(running.episode.initial_reward)
-        else:
-            msg.update, msg.rollouts_done = record.update, record.rollouts
-            msg.mean_reward = float(record.mean_reward)
-            msg.sample_reward_mean, msg.sample_reward_std = float(record.sample_mean), float(record.sample_std)
-            msg.sample_reward_best = float(record.sample_best)
-            msg.rejected_rollouts = config.rollouts_per_update - record.num_valid
-            msg.eta, msg.kl, msg.effective_sample_size = float(record.eta), float(record.kl), float(record.ess)
-            msg.eta_at_bound, msg.elapsed = bool(record.eta_at_bound), float(record.elapsed)
         self._status[running.episode_id] = msg
         if not self.context.ok():  # shutting down: stop after this update, keep the files
             running.cancel.set()

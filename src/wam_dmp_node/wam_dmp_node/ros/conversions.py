@@ -12,8 +12,10 @@ from trajectory_msgs.msg import JointTrajectory
 from wam_cell_description.ros.conversions import sampled_trajectory_msg, trajectory_arrays
 from wam_dmp_node.core.learning.demonstration import Demonstration, from_positions
 from wam_dmp_node.core.learning.dmp import DmpConfig, Rollouts
+from wam_dmp_node.core.learning.episode import Episode
+from wam_dmp_node.core.learning.episode_config import UpdateRecord
 from wam_dmp_node.core.learning.parameters import DmpParameterSet
-from wam_learning_msgs.msg import DmpParameters
+from wam_learning_msgs.msg import DmpParameters, EpisodeProgress, EpisodeResult
 
 
 def parameters_from_msg(msg: DmpParameters) -> DmpParameterSet:
@@ -83,3 +85,54 @@ def demonstration_from_trajectory(msg: JointTrajectory) -> Demonstration:
     if velocities is None or accelerations is None:
         return from_positions(t, positions, msg.joint_names)
     return Demonstration(t, positions, velocities, accelerations, tuple(msg.joint_names))
+
+
+def episode_progress_msg(
+    episode: Episode, episode_id: str, record: UpdateRecord | None, state: str, message: str
+) -> EpisodeProgress:
+    """EpisodeProgress of an update's record, or of the episode before its first update (stamp left to the node)."""
+    msg = EpisodeProgress()
+    msg.episode_id, msg.state, msg.message = episode_id, state, message
+    config = episode.config
+    msg.num_updates = config.num_updates
+    if record is None:
+        msg.mean_reward = float(episode.initial_reward)
+        return msg
+    msg.update, msg.rollouts_done = record.update, record.rollouts
+    msg.mean_reward = float(record.mean_reward)
+    msg.sample_reward_mean, msg.sample_reward_std = float(record.sample_mean), float(record.sample_std)
+    msg.sample_reward_best = float(record.sample_best)
+    msg.rejected_rollouts = config.rollouts_per_update - record.num_valid
+    msg.eta, msg.kl, msg.effective_sample_size = float(record.eta), float(record.kl), float(record.ess)
+    msg.eta_at_bound, msg.elapsed = bool(record.eta_at_bound), float(record.elapsed)
+    return msg
+
+
+def episode_result_msg(
+    episode: Episode,
+    episode_id: str,
+    state: str,
+    message: str,
+    *,
+    backend: str,
+    rollouts_done: int,
+    demo_time_scale: float,
+    output_dir: str,
+    learned: dict[str, DmpParameterSet],
+) -> EpisodeResult:
+    """EpisodeResult of a finished, cancelled or failed episode (stamp left to the node)."""
+    result = EpisodeResult()
+    result.episode_id, result.state, result.message = episode_id, state, message
+    config = episode.config
+    result.task, result.algorithm, result.reduction = config.task, config.algorithm, config.reduction
+    result.backend = backend
+    result.updates_done = len(episode.records)
+    result.rollouts_done = rollouts_done
+    result.demo_time_scale = float(demo_time_scale)
+    result.initial_reward = float(episode.initial_reward)
+    result.final_reward = float(episode.records[-1].mean_reward if episode.records else episode.initial_reward)
+    result.mean_rewards = [float(r.mean_reward) for r in episode.records]
+    result.output_dir = output_dir
+    result.learned_arms = list(learned)
+    result.learned = [parameters_to_msg(p) for p in learned.values()]
+    return result

@@ -20,8 +20,9 @@ import numpy as np
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import JOINT_NAMES
+from wam_dmp_node.core.files.checkpoints import load_checkpoint, save_checkpoint
 from wam_dmp_node.core.learning.dmp import Rollouts
-from wam_dmp_node.core.learning.episode import Episode, load_checkpoint
+from wam_dmp_node.core.learning.episode import Episode
 from wam_dmp_node.core.learning.parameters import DmpParameterSet
 from wam_dmp_node.core.plots.curves import plot_learning_curves, write_csv
 
@@ -44,11 +45,11 @@ def checkpoint_path(resume_from: str | Path) -> Path:
     return path
 
 
-def resume(resume_from: str | Path, execute=None) -> tuple[Episode, Path]:
+def resume(resume_from: str | Path) -> tuple[Episode, Path]:
     """The episode of a checkpoint, restored, and its folder."""
     path = checkpoint_path(resume_from)
     try:
-        return load_checkpoint(path, execute=execute), path.parent
+        return load_checkpoint(path), path.parent
     except Exception as error:  # noqa: BLE001 - a truncated or foreign file fails in many ways
         raise ValueError(f'cannot read checkpoint {path}: {type(error).__name__}: {error}') from error
 
@@ -65,7 +66,7 @@ class EpisodeFolder:
 
     def after_update(self) -> None:
         """Checkpoint and progress after every update: an interrupted episode loses nothing done."""
-        self.episode.save_checkpoint(self.folder / CHECKPOINT)
+        save_checkpoint(self.episode, self.folder / CHECKPOINT)
         write_csv(self.episode.records, self.folder / 'progress.csv')
 
     def finish(

@@ -19,10 +19,12 @@ V = {A p = b}   mirror variety of the two hands (plane, line, point) or a transl
 ==============  =============================================================================
 """
 
+from .backend import KINEMATIC, Backend, KinematicBackend
 from .coordination import ExplorationSchedule, init_coordination, latent_weights, project, projection_matrix, reestimate
 from .demonstration import Demonstration, from_positions, min_jerk_demonstration, resample
 from .dmp import DmpConfig, DmpModel, Rollouts, basis_matrix, fit_dmp, target_forcing
-from .episode import ALGORITHMS, REDUCTIONS, Episode, EpisodeConfig, UpdateRecord, load_checkpoint
+from .episode import Batch, Episode
+from .episode_config import ALGORITHMS, REDUCTIONS, EpisodeConfig, UpdateRecord
 from .parameters import DmpParameterSet, fit_parameters, parameters_of
 from .policy import GaussianPolicy, UpdateInfo, repair_spd, reps_dual, reps_weights, wmlps_weights
 from .symmetry import FollowerMap, Variety, choose_variety, fit_all, fit_variety
@@ -31,7 +33,10 @@ from .tasks import TASKS, Task, get_task
 __all__ = [
     'ALGORITHMS',
     'REDUCTIONS',
+    'KINEMATIC',
     'TASKS',
+    'Backend',
+    'Batch',
     'Demonstration',
     'DmpConfig',
     'DmpModel',
@@ -41,6 +46,7 @@ __all__ = [
     'ExplorationSchedule',
     'FollowerMap',
     'GaussianPolicy',
+    'KinematicBackend',
     'Rollouts',
     'Task',
     'UpdateInfo',
@@ -56,7 +62,6 @@ __all__ = [
     'get_task',
     'init_coordination',
     'latent_weights',
-    'load_checkpoint',
     'min_jerk_demonstration',
     'parameters_of',
     'project',

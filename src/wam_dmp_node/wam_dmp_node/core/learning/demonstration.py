@@ -2,7 +2,8 @@
 
 A demonstration holds, per arm, samples at times t_i of joint positions,
 velocities and accelerations. Helpers derive missing derivatives, resample,
-and build the thesis's min-jerk demo.
+and build the synthetic demonstrations of the tasks (the thesis's min-jerk one,
+staggered per-joint profiles, the other arm's mirror).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import Sequence
 import numpy as np
 from scipy.interpolate import CubicSpline, UnivariateSpline, make_interp_spline
 
+from wam_cell_description.kinematics import JOINT_NAMES, MIRROR_SIGNS, mirror_joint_map
 from wam_cell_description.motion import min_jerk
 
 # Relative tolerance on sample spacing for a demonstration to count as uniform.
@@ -194,3 +196,44 @@ def min_jerk_demonstration(
     ydd = amp * ddu / motion_time**2
     names = _default_joint_names(y0.size) if joint_names is None else tuple(joint_names)
     return Demonstration(t, y, yd, ydd, names)
+
+
+def mirrored_demonstration(demo: Demonstration) -> Demonstration:
+    """The other arm's demonstration through the exact joint mirror map of docs/design.md §3.2."""
+    return Demonstration(
+        demo.t,
+        mirror_joint_map(demo.positions),
+        demo.velocities * MIRROR_SIGNS,
+        demo.accelerations * MIRROR_SIGNS,
+        list(JOINT_NAMES),
+    )
+
+
+def staggered_min_jerk(
+    start: np.ndarray, goal: np.ndarray, windows: np.ndarray, bumps: np.ndarray, duration: float = 1.0, dt: float = 0.01
+) -> Demonstration:
+    """Joints moving on different smooth profiles, as a recorded motion (a stand-in for the thesis's FullData).
+
+    Joint j moves in its own window [a_j, b_j] of the motion time T = (Nt-1) dt,
+    u_j = clip((t/T - a_j)/(b_j - a_j), 0, 1):
+    q_j = start_j + (goal_j - start_j)(10u^3 - 15u^4 + 6u^5) + c_j 64 u^3 (1-u)^3,
+    a min-jerk transition plus an excursion of height c_j that returns; both
+    have zero velocity and acceleration at the window ends, so the profile is C2.
+    Windows [0, 1] and c = 0 give the thesis's min-jerk demonstration.
+    """
+    a, b = windows[:, 0], windows[:, 1]
+    if np.any(a < 0.0) or np.any(b > 1.0) or np.any(b - a <= 0.0):
+        raise ValueError(f'demo.windows must satisfy 0 <= start < end <= 1 per joint, got {windows.tolist()}')
+    num_steps = int(round(duration / dt))
+    if not (dt > 0.0 and duration > 0.0) or num_steps < 3 or not np.isclose(num_steps * dt, duration, rtol=1e-9):
+        raise ValueError(f'duration/dt must be an integer >= 3, got {duration}/{dt}')
+    t = dt * np.arange(num_steps)
+    motion_time = (num_steps - 1) * dt
+    s = t[:, None] / motion_time
+    u = np.clip((s - a) / (b - a), 0.0, 1.0)
+    rate = ((s > a) & (s < b)) / ((b - a) * motion_time)  # du/dt, zero outside the window
+    amp = goal - start
+    y = start + amp * (10 * u**3 - 15 * u**4 + 6 * u**5) + bumps * 64 * u**3 * (1 - u) ** 3
+    dy_du = amp * 30 * u**2 * (1 - u) ** 2 + bumps * 192 * u**2 * (1 - u) ** 2 * (1 - 2 * u)
+    d2y_du2 = amp * 60 * u * (1 - u) * (1 - 2 * u) + bumps * 384 * u * (1 - u) * (1 - 5 * u + 5 * u**2)
+    return Demonstration(t, y, dy_du * rate, d2y_du2 * rate**2, list(JOINT_NAMES))

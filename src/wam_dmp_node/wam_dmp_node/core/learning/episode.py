@@ -4,152 +4,54 @@ One `Episode.step()` is one policy update of the thesis's `policy`/`policyREPS`
 scripts: N_k rollouts are sampled from N(mu, Sigma), turned into forcing terms
 (full weights, eq 40; or a coordination matrix, eq 42 plus the Sigma_f
 exploration of docs/design.md §6; or the leader arm of a symmetric pair with the
-follower derived by its mirror, docs/design.md §7.3), integrated (docs/design.md §4.4), optionally
+follower derived by its mirror, docs/design.md §7.3), integrated (docs/design.md §4.4),
 executed by a backend, rewarded, and the policy is updated by REPS or WMLPS;
-then Omega is re-estimated and the policy projected (45-47), and the mean is
-evaluated for the learning curve.
+then Omega is re-estimated and the policy projected (45-47).
+
+One backend call per update (docs/design.md §9.3): the batch that is executed
+holds the rollouts of the policy the next update starts from and that policy's
+mean, whose reward is the learning-curve value of the update just made. The
+first update's rollouts go with the initial mean in a call of their own.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from wam_dmp_node.core.learning import coordination
+from wam_dmp_node.core.learning.backend import KINEMATIC, Backend, Trajectories
 from wam_dmp_node.core.learning.demonstration import Demonstration
 from wam_dmp_node.core.learning.dmp import DmpConfig, Rollouts, fit_dmp
+from wam_dmp_node.core.learning.episode_config import ARM_DOFS, EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.learning.policy import GaussianPolicy, repair_spd, reps_weights, wmlps_weights
 from wam_dmp_node.core.learning.symmetry import FollowerMap, choose_variety, fit_all
-from wam_dmp_node.core.learning.tasks import ARMS, Task, get_task
+from wam_dmp_node.core.learning.tasks import ARMS, get_task
 
-ALGORITHMS = ('reps', 'wmlps')
-REDUCTIONS = ('none', 'coordination', 'symmetry')
-ARM_DOFS = 7
-STATE_VERSION = 1
+STATE_VERSION = 2
 MIN_EIGENVALUE = 1e-8  # covariance floor after the projection (47), as the policy update's (docs/design.md §5.1)
 
-Trajectories = dict[str, Rollouts]
-Executor = Callable[[Trajectories], Mapping[str, Rollouts]]
-
 
 @dataclass(frozen=True)
-class EpisodeConfig:
-    """What to learn and how. Zero (or None) means the task's default from config/tasks.yaml.
+class Batch:
+    """The rollouts of one policy, executed and rewarded: what its update is computed from.
 
-    sigma_f_sq, sigma_f_decay, regularization and center_forcing take None for
-    the default, since zero / False are meaningful values for them (sigma_f_sq
-    = 0 is the thesis code without Sigma_f). sigma0_sq is the initial variance
-    of the searched weights: full or latent default depending on reduction.
+    theta: sampled (latent) weights (K, p); weights_full: joint-space weights with
+    the Sigma_f term (K, d*Nf); rewards (K,), NaN where not valid (docs/design.md §5.3).
     """
 
-    task: str = 'via_point'
-    algorithm: str = 'reps'
-    reduction: str = 'none'
-    latent_dims: int = 0
-    num_updates: int = 0
-    rollouts_per_update: int = 0
-    epsilon: float = 0.0
-    sigma0_sq: float = 0.0
-    sigma_f_sq: float | None = None
-    sigma_f_decay: float | None = None
-    num_basis: int = 0
-    regularization: float | None = None
-    center_forcing: bool | None = None
-    wmlps_beta: float = 0.0
-    leader: str = 'left'
-    seed: int = 0
-    task_params: Mapping[str, Any] = field(default_factory=dict)
-
-    def resolve(self, task: Task) -> 'EpisodeConfig':
-        """Fill defaults from ``task`` and validate (ValueError on bad values)."""
-        if self.algorithm not in ALGORITHMS:
-            raise ValueError(f'unknown algorithm {self.algorithm!r}; choose one of {", ".join(ALGORITHMS)}')
-        if self.reduction not in REDUCTIONS:
-            raise ValueError(f'unknown reduction {self.reduction!r}; choose one of {", ".join(REDUCTIONS)}')
-        if self.leader not in ARMS:
-            raise ValueError(f'leader must be one of {ARMS}, got {self.leader!r}')
-        for name in ('latent_dims', 'num_updates', 'rollouts_per_update', 'num_basis', 'seed'):
-            value = getattr(self, name)
-            if int(value) != value or value < 0:
-                raise ValueError(f'{name} must be a non-negative integer, got {value!r}')
-        for name in ('epsilon', 'sigma0_sq', 'wmlps_beta'):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value < 0:
-                raise ValueError(f'{name} must be finite and >= 0 (0 = task default), got {value!r}')
-        d = task.defaults
-        if self.reduction == 'symmetry':
-            if task.arms != ARMS:
-                raise ValueError(f'symmetric learning needs a two-arm task; {task.name!r} uses {task.arms}')
-            dofs, latent_default = ARM_DOFS, d.leader_latent_dims
-        else:
-            dofs, latent_default = ARM_DOFS * len(task.learners), d.latent_dims
-        latent = int(self.latent_dims or latent_default) if self.reduction != 'none' else 0
-        if self.reduction != 'none' and latent > dofs:
-            raise ValueError(f'latent_dims {latent} exceeds the {dofs} learned joints of {task.name!r}')
-        full = self.reduction == 'none'
-        sigma0 = self.sigma0_sq or (d.sigma0_sq_full if full else d.sigma0_sq_latent)
-        resolved = dataclasses.replace(
-            self,
-            latent_dims=latent,
-            num_updates=int(self.num_updates or d.num_updates),
-            rollouts_per_update=int(self.rollouts_per_update or d.rollouts_per_update),
-            epsilon=float(self.epsilon or d.epsilon),
-            sigma0_sq=float(sigma0),
-            sigma_f_sq=float(d.sigma_f_sq if self.sigma_f_sq is None else self.sigma_f_sq),
-            sigma_f_decay=float(d.sigma_f_decay if self.sigma_f_decay is None else self.sigma_f_decay),
-            num_basis=int(self.num_basis or d.num_basis),
-            regularization=float(d.regularization if self.regularization is None else self.regularization),
-            center_forcing=bool(d.center_forcing if self.center_forcing is None else self.center_forcing),
-            wmlps_beta=float(self.wmlps_beta or d.wmlps_beta),
-            # tuples as lists, so a configuration equals its JSON round trip (checkpoints)
-            task_params={k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()},
-        )
-        if resolved.rollouts_per_update < 2:
-            raise ValueError(f'rollouts_per_update must be >= 2, got {resolved.rollouts_per_update}')
-        if resolved.sigma_f_sq < 0 or not 0 < resolved.sigma_f_decay <= 1:
-            raise ValueError('sigma_f_sq must be >= 0 and sigma_f_decay in (0, 1]')
-        if resolved.regularization < 0:
-            raise ValueError(f'regularization must be >= 0, got {resolved.regularization}')
-        return resolved
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly form (for checkpoints and result files)."""
-        out = dataclasses.asdict(self)
-        out['task_params'] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()}
-        return out
-
-    @property
-    def method(self) -> str:
-        """Short label, e.g. 'reps+coordination(r=2)'."""
-        label = self.algorithm if self.reduction == 'none' else f'{self.algorithm}+{self.reduction}'
-        return f'{label}(r={self.latent_dims})' if self.latent_dims else label
+    theta: np.ndarray
+    weights_full: np.ndarray
+    rewards: np.ndarray
+    valid: np.ndarray
 
 
-@dataclass(frozen=True)
-class UpdateRecord:
-    """One point of the learning curve (docs/design.md §5, 9.2 EpisodeProgress)."""
-
-    update: int
-    rollouts: int
-    mean_reward: float
-    sample_mean: float
-    sample_std: float
-    sample_best: float
-    eta: float
-    kl: float
-    ess: float
-    eta_at_bound: bool
-    num_valid: int
-    elapsed: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+BATCH_FIELDS = tuple(f.name for f in dataclasses.fields(Batch))
+ROLLOUT_FIELDS = tuple(f.name for f in dataclasses.fields(Rollouts))
 
 
 def _stack(demos: list[Demonstration], names: list[str]) -> Demonstration:
@@ -176,20 +78,17 @@ class Episode:
     """A policy-search episode on one task (docs/design.md §5–7), deterministic for a seed.
 
     demonstrations: arm -> Demonstration (e.g. from a recording); default the
-    task's synthetic ones. execute: a backend turning planned trajectories
-    (arm -> Rollouts) into measured ones (docs/design.md §9.3); default identity (the
-    kinematic backend). The reward of the mean goes through it as well.
+    task's synthetic ones. The backend that executes the rollouts (and the
+    mean) is an argument of `step` / `run`: the episode holds none.
     """
 
     def __init__(
         self,
         config: EpisodeConfig,
         demonstrations: Mapping[str, Demonstration] | None = None,
-        execute: Executor | None = None,
     ) -> None:
         self.task = get_task(config.task, **dict(config.task_params))
         self.config = config.resolve(self.task)
-        self.execute = execute
         cfg = self.config
         demos = dict(self.task.demonstrations() if demonstrations is None else demonstrations)
         self._check_demos(demos)
@@ -229,7 +128,9 @@ class Episode:
         self.last_valid: np.ndarray = np.zeros(0, dtype=bool)
         self._elapsed = 0.0
         self.demo_reward = float(self.task.reward(self._demo_trajectories())[0])
-        self.initial_reward = self.mean_reward()
+        self._batch: Batch | None = None  # the executed rollouts the next update starts from
+        self.initial_reward = float('nan')  # reward of the initial mean, measured with the first batch
+        self.mean_measured: Trajectories | None = None  # the mean as last executed
 
     # -- set-up -------------------------------------------------------------
 
@@ -315,28 +216,45 @@ class Episode:
         acc[:, 1:] = np.diff(vel, axis=1) / dt
         return Rollouts(q, vel, acc)
 
-    def _rewards(self, planned: Rollouts) -> tuple[np.ndarray, np.ndarray]:
-        """Rewards (K,) and validity; invalid rollouts are not executed and get NaN (docs/design.md §5.3, 7.3)."""
-        trajectories, valid = self._assemble(planned)
+    def _sample(self, update: int) -> tuple[np.ndarray, np.ndarray]:
+        """Latent weights of update ``update``'s rollouts and their joint-space weights (with Sigma_f)."""
+        n = self.config.rollouts_per_update
+        theta = self.policy.sample(self.rng, n)
+        xi = None
+        if self.omega is not None and self.schedule.at(update) > 0:
+            xi = self.schedule.sample(self.rng, update, n, self.model.num_params)
+        return theta, self._full_weights(theta, xi)
+
+    def _execute(self, backend: Backend, samples: tuple[np.ndarray, np.ndarray] | None) -> tuple[Batch | None, float]:
+        """One backend call: the rollouts of ``samples`` (if any) and the policy mean; the batch and the mean's reward.
+
+        Invalid rollouts are not executed and get NaN (docs/design.md §5.3, 7.3); so does an invalid mean.
+        """
+        parts = [self._assemble(self.model.integrate(w)) for w in ([samples[1]] if samples else [])]
+        parts.append(self._assemble(self._mean_planned()))
+        valid = np.concatenate([v for _, v in parts])
         rewards = np.full(valid.size, np.nan)
-        if not valid.any():
-            return rewards, valid
-        if not valid.all():
-            trajectories = {
-                a: Rollouts(r.positions[valid], r.velocities[valid], r.accelerations[valid])
-                for a, r in trajectories.items()
+        self.mean_measured = None
+        if valid.any():
+            sent = {
+                arm: Rollouts(
+                    *(np.concatenate([getattr(p[arm], key) for p, _ in parts])[valid] for key in ROLLOUT_FIELDS)
+                )
+                for arm in self.task.arms
             }
-        if self.execute is not None:
-            trajectories = dict(self.execute(trajectories))
-        rewards[valid] = self.task.reward(trajectories)
-        return rewards, valid
+            measured = dict(backend(sent))
+            rewards[valid] = self.task.reward(measured)
+            if valid[-1]:
+                self.mean_measured = {
+                    a: Rollouts(*(getattr(r, key)[-1:] for key in ROLLOUT_FIELDS)) for a, r in measured.items()
+                }
+        batch = None
+        if samples is not None:
+            batch = Batch(samples[0], samples[1], rewards[:-1], valid[:-1])
+        return batch, float(rewards[-1])
 
     def _mean_planned(self) -> Rollouts:
         return self.model.integrate(self.mean_joint_weights())
-
-    def mean_reward(self) -> float:
-        """Reward of the policy mean mu (the thesis's learning-curve value), through `execute`."""
-        return float(self._rewards(self._mean_planned())[0][0])
 
     def mean_joint_weights(self) -> np.ndarray:
         """Joint-space DMP weights (d*Nf,) of the policy mean, latent ones mapped through Omega (42)."""
@@ -352,25 +270,21 @@ class Episode:
     def done(self) -> bool:
         return len(self.records) >= self.config.num_updates
 
-    def step(self) -> UpdateRecord:
+    def step(self, backend: Backend = KINEMATIC) -> UpdateRecord:
         """One policy update (thesis `policyREPS` loop body) and its learning-curve record."""
         start = time.perf_counter()
         cfg = self.config
         k = len(self.records)
-        n = cfg.rollouts_per_update
-        theta = self.policy.sample(self.rng, n)
-        xi = None
-        if self.omega is not None and self.schedule.at(k) > 0:
-            xi = self.schedule.sample(self.rng, k, n, self.model.num_params)
-        weights_full = self._full_weights(theta, xi)
-        rewards, valid = self._rewards(self.model.integrate(weights_full))
+        if self._batch is None:  # the first update: its rollouts go with the initial mean
+            self._batch, self.initial_reward = self._execute(backend, self._sample(k))
+        batch = self._batch
         if cfg.algorithm == 'reps':
-            weights, info = reps_weights(rewards, cfg.epsilon)
+            weights, info = reps_weights(batch.rewards, cfg.epsilon)
         else:
-            weights, info = wmlps_weights(rewards, cfg.wmlps_beta)
-        updated = self.policy.update(theta, weights)
+            weights, info = wmlps_weights(batch.rewards, cfg.wmlps_beta)
+        updated = self.policy.update(batch.theta, weights)
         if self.omega is not None and updated is not self.policy:
-            forcing = self.model.forcing(weights_full)
+            forcing = self.model.forcing(batch.weights_full)
             omega = coordination.reestimate(
                 forcing, weights, cfg.latent_dims, center=cfg.center_forcing, reference=self.omega
             )
@@ -379,13 +293,14 @@ class Episode:
             updated = GaussianPolicy(mean, repair_spd(cov, MIN_EIGENVALUE))
             self.omega = omega
         self.policy = updated
-        self.last_rewards, self.last_valid = rewards, valid
-        mean_reward = self.mean_reward()
+        self.last_rewards, self.last_valid = batch.rewards, batch.valid
+        last = k + 1 >= cfg.num_updates
+        self._batch, mean_reward = self._execute(backend, None if last else self._sample(k + 1))
         self._elapsed += time.perf_counter() - start
-        s_mean, s_std, s_best = _finite_stats(rewards)
+        s_mean, s_std, s_best = _finite_stats(batch.rewards)
         record = UpdateRecord(
             update=k + 1,
-            rollouts=(k + 1) * n,
+            rollouts=(k + 1) * cfg.rollouts_per_update,
             mean_reward=mean_reward,
             sample_mean=s_mean,
             sample_std=s_std,
@@ -401,13 +316,16 @@ class Episode:
         return record
 
     def run(
-        self, progress: Callable[[UpdateRecord], None] | None = None, should_stop: Callable[[], bool] | None = None
+        self,
+        backend: Backend = KINEMATIC,
+        progress: Callable[[UpdateRecord], None] | None = None,
+        should_stop: Callable[[], bool] | None = None,
     ) -> list[UpdateRecord]:
         """Step until num_updates (continuing after a resume) or until should_stop() is true."""
         while not self.done:
             if should_stop is not None and should_stop():
                 break
-            record = self.step()
+            record = self.step(backend)
             if progress is not None:
                 progress(record)
         return self.records
@@ -415,7 +333,7 @@ class Episode:
     # -- checkpoints --------------------------------------------------------
 
     def state_dict(self) -> dict[str, Any]:
-        """Everything a bit-identical resume needs: config, demos, mu, Sigma, Omega, RNG state, records."""
+        """Everything a bit-identical resume needs: config, demos, mu, Sigma, Omega, RNG state, records, next batch."""
         return {
             'version': STATE_VERSION,
             'config': self.config.to_dict(),
@@ -435,6 +353,8 @@ class Episode:
             'rng': self.rng.bit_generator.state,
             'records': [r.to_dict() for r in self.records],
             'elapsed': self._elapsed,
+            'initial_reward': self.initial_reward,
+            'batch': None if self._batch is None else {k: v.copy() for k, v in vars(self._batch).items()},
         }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
@@ -452,9 +372,12 @@ class Episode:
         self.rng.bit_generator.state = state['rng']
         self.records = [UpdateRecord(**r) for r in state['records']]
         self._elapsed = float(state['elapsed'])
+        self.initial_reward = float(state['initial_reward'])
+        batch = state['batch']
+        self._batch = None if batch is None else Batch(**{k: np.asarray(batch[k]) for k in BATCH_FIELDS})
 
     @classmethod
-    def from_state(cls, state: Mapping[str, Any], execute: Executor | None = None) -> 'Episode':
+    def from_state(cls, state: Mapping[str, Any]) -> 'Episode':
         """Rebuild an episode (with its stored demonstrations) and restore its state."""
         demos = {
             a: Demonstration(
@@ -466,43 +389,6 @@ class Episode:
             )
             for a, d in state['demonstrations'].items()
         }
-        episode = cls(EpisodeConfig(**state['config']), demonstrations=demos, execute=execute)
+        episode = cls(EpisodeConfig(**state['config']), demonstrations=demos)
         episode.load_state_dict(state)
         return episode
-
-    def save_checkpoint(self, path: str | Path) -> Path:
-        """Write state_dict() to an .npz (arrays exact; the rest as JSON), atomically."""
-        path = Path(path)
-        state = self.state_dict()
-        arrays = {'mean': state['mean'], 'cov': state['cov']}
-        if state['omega'] is not None:
-            arrays['omega'] = state['omega']
-        for arm, demo in state['demonstrations'].items():
-            for key in ('t', 'positions', 'velocities', 'accelerations'):
-                arrays[f'demo/{arm}/{key}'] = demo[key]
-        meta = {k: state[k] for k in ('version', 'config', 'rng', 'records', 'elapsed')}
-        meta['joint_names'] = {a: d['joint_names'] for a, d in state['demonstrations'].items()}
-        tmp = path.with_name(path.name + '.tmp')
-        with open(tmp, 'wb') as fh:
-            np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
-        tmp.replace(path)
-        return path
-
-
-def load_checkpoint(path: str | Path, execute: Executor | None = None) -> Episode:
-    """Resume an episode from `Episode.save_checkpoint`."""
-    with np.load(Path(path), allow_pickle=False) as data:
-        meta = json.loads(str(data['meta']))
-        demos = {
-            arm: {key: data[f'demo/{arm}/{key}'] for key in ('t', 'positions', 'velocities', 'accelerations')}
-            | {'joint_names': names}
-            for arm, names in meta['joint_names'].items()
-        }
-        state = {
-            **{k: meta[k] for k in ('version', 'config', 'rng', 'records', 'elapsed')},
-            'demonstrations': demos,
-            'mean': data['mean'],
-            'cov': data['cov'],
-            'omega': data['omega'] if 'omega' in data.files else None,
-        }
-    return Episode.from_state(state, execute=execute)

@@ -344,10 +344,9 @@ class FollowerMap:
             base = self.cell.base(self.follower)
             rest = np.broadcast_to(self.follower_rest, (Nt, 7))
             # Solve the first sample with seed restarts; the path then warm-starts from it.
-            start = kin.inverse_kinematics(targets[:, 0], rest[0], q_rest=rest[0], base=base, tol=self.ik_tol)
-            follower, ok, _ = kin.ik_path(
-                targets, start.q, q_rest=rest, base=base, tol=self.ik_tol, stop_on_failure=True
-            )
+            ik = kin.IkSettings(tol=self.ik_tol)
+            start = kin.inverse_kinematics(targets[:, 0], rest[0], q_rest=rest[0], base=base, settings=ik)
+            follower, ok, _ = kin.ik_path(targets, start.q, q_rest=rest, base=base, settings=ik, stop_on_failure=True)
             valid = np.asarray(ok) & np.all(kin.within_limits(follower), axis=-1)
         if single:
             return follower[0], valid[0]

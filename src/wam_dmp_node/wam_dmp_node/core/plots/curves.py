@@ -13,7 +13,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from wam_dmp_node.core.learning.episode import UpdateRecord
+from wam_dmp_node.core.learning.episode_config import UpdateRecord
 
 FIELDS = tuple(f.name for f in dataclasses.fields(UpdateRecord))
 

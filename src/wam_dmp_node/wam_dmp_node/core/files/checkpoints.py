@@ -1,0 +1,54 @@
+"""Episode checkpoints: `Episode.state_dict()` as one .npz (arrays exact, the rest as JSON), written atomically."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from wam_dmp_node.core.learning.episode import BATCH_FIELDS, Episode
+
+DEMO_KEYS = ('t', 'positions', 'velocities', 'accelerations')
+META_KEYS = ('version', 'config', 'rng', 'records', 'elapsed', 'initial_reward')
+
+
+def save_checkpoint(episode: Episode, path: str | Path) -> Path:
+    """Write the episode's state to ``path`` (a temporary file renamed into place: never half a checkpoint)."""
+    path = Path(path)
+    state = episode.state_dict()
+    arrays = {'mean': state['mean'], 'cov': state['cov']}
+    if state['omega'] is not None:
+        arrays['omega'] = state['omega']
+    if state['batch'] is not None:
+        arrays.update({f'batch/{key}': state['batch'][key] for key in BATCH_FIELDS})
+    for arm, demo in state['demonstrations'].items():
+        for key in DEMO_KEYS:
+            arrays[f'demo/{arm}/{key}'] = demo[key]
+    meta = {k: state[k] for k in META_KEYS}
+    meta['joint_names'] = {a: d['joint_names'] for a, d in state['demonstrations'].items()}
+    tmp = path.with_name(path.name + '.tmp')
+    with open(tmp, 'wb') as fh:
+        np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+    tmp.replace(path)
+    return path
+
+
+def load_checkpoint(path: str | Path) -> Episode:
+    """Resume an episode from `save_checkpoint`: it continues bit-identically."""
+    with np.load(Path(path), allow_pickle=False) as data:
+        meta = json.loads(str(data['meta']))
+        demos = {
+            arm: {key: data[f'demo/{arm}/{key}'] for key in DEMO_KEYS} | {'joint_names': names}
+            for arm, names in meta['joint_names'].items()
+        }
+        has_batch = all(f'batch/{key}' in data.files for key in BATCH_FIELDS)
+        state = {
+            **{k: meta.get(k) for k in META_KEYS},
+            'demonstrations': demos,
+            'mean': data['mean'],
+            'cov': data['cov'],
+            'omega': data['omega'] if 'omega' in data.files else None,
+            'batch': {key: data[f'batch/{key}'] for key in BATCH_FIELDS} if has_batch else None,
+        }
+    return Episode.from_state(state)
