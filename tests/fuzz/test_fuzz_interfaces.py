@@ -10,6 +10,7 @@ should.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import math
@@ -21,8 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from demo_files import write_slow_demo
+from geometry_msgs.msg import WrenchStamped
 from hypothesis import given
 from hypothesis import strategies as st
+from nav_msgs.msg import Path as PathMsg
 from ros_harness import ProcessGroup
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
@@ -30,9 +33,9 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from wam_cell_description import driver_interface as driver
-from wam_cell_description.kinematics import ARMS, JOINT_NAMES
+from wam_cell_description.kinematics import ARMS, JOINT_NAMES, Cell, flange_positions
 from wam_cell_description.motion import sampled_min_jerk_move
-from wam_cell_description.ros.conversions import joint_state_arrays, trajectory_msg
+from wam_cell_description.ros.conversions import joint_state_arrays, path_msg, stamp_seconds, trajectory_msg
 from wam_dmp_node.core.files.mcap_reader import read_info
 from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
 from wam_dmp_node.core.learning.dmp import fit_dmp
@@ -49,6 +52,7 @@ from wam_learning_msgs.srv import (
     StartRecording,
 )
 from wam_sim_bridge.core.world import default_start
+from wam_sim_bridge.sim_bridge_node import PATH_QOS
 
 ANSWER_BOUND = 2.0  # s: every request is answered, served or refused, within this ...
 PER_POINT = 5e-4  # ... plus this per trajectory point (the client library converts each before a node sees it) ...
@@ -104,6 +108,7 @@ class FuzzCell:
     files: dict[str, str]
     count: object
     positions: dict = field(default_factory=dict)
+    stamps: dict = field(default_factory=dict)
     done: dict = field(default_factory=dict)
     rejections: list = field(default_factory=list)
     fresh: itertools.count = field(default_factory=itertools.count)
@@ -231,6 +236,7 @@ def cell(tmp_path_factory, fuzz_counts):
 
         def on_state(msg, arm=arm):
             fuzz.positions[arm] = joint_state_arrays(msg, JOINT_NAMES)[0]
+            fuzz.stamps[arm] = stamp_seconds(msg.header.stamp)  # sim time: the bridge stamps its ticks
 
         def on_done(msg, arm=arm):
             fuzz.done[arm] = msg.data
@@ -240,6 +246,12 @@ def cell(tmp_path_factory, fuzz_counts):
     node.create_subscription(String, '/sim_bridge/rejections', lambda m: fuzz.rejections.append(m.data), 100)
     fuzz.publishers = {
         arm: node.create_publisher(JointTrajectory, driver.topic(arm, driver.JOINT_TRAJECTORY), 10) for arm in ARMS
+    }
+    fuzz.teacher_path = {
+        arm: node.create_publisher(PathMsg, driver.topic(arm, driver.TEACHER_PATH), PATH_QOS) for arm in ARMS
+    }
+    fuzz.teacher_wrench = {
+        arm: node.create_publisher(WrenchStamped, driver.topic(arm, driver.TEACHER_WRENCH), 1) for arm in ARMS
     }
     fuzz.drivers = {
         (arm, name): node.create_client(kind, driver.topic(arm, name))
@@ -260,10 +272,6 @@ def cell(tmp_path_factory, fuzz_counts):
         group.stop_all()
 
 
-def _path(cell: FuzzCell, kind: str) -> str:
-    return cell.files[kind]
-
-
 # -- dmp: generate_trajectory -------------------------------------------------------------------
 
 
@@ -273,22 +281,18 @@ def _move(q_from: np.ndarray, q_to: np.ndarray, times: np.ndarray) -> tuple[np.n
     return sampled_min_jerk_move(q_from, q_to, span, span / (len(times) - 1))
 
 
+@functools.cache
 def _base_parameters():
     demo = min_jerk_demonstration(START, START + STEP, duration=1.0, dt=0.01, joint_names=JOINT_NAMES)
     return parameters_to_msg(parameters_of(fit_dmp(demo)))
 
 
-BASE_PARAMETERS = None
-
-
 @st.composite
 def dmp_parameters(draw):
-    global BASE_PARAMETERS
-    if BASE_PARAMETERS is None:
-        BASE_PARAMETERS = _base_parameters()
-    msg = type(BASE_PARAMETERS)()
+    base = _base_parameters()
+    msg = type(base)()
     for name in msg.get_fields_and_field_types():
-        setattr(msg, name, getattr(BASE_PARAMETERS, name))
+        setattr(msg, name, getattr(base, name))
     d = len(msg.joint_names)
     for _ in range(draw(st.integers(0, 2))):
         what = draw(
@@ -399,7 +403,7 @@ def fit_requests(draw):
 @given(request=fit_requests())
 def test_fit_demonstration(cell, request):
     if request.mcap_file:
-        request.mcap_file = _path(cell, request.mcap_file)
+        request.mcap_file = cell.files[request.mcap_file]
     before = cell.snapshot()
     response, took = cell.ask('fit', request, WORK_BOUND['fit'])
     cell.count('dmp/fit_demonstration', response.success)
@@ -440,7 +444,7 @@ def episode_requests(draw):
 def test_start_episode(cell, request):
     for name in ('demo_file', 'resume_from'):
         if getattr(request, name):
-            setattr(request, name, _path(cell, getattr(request, name)))
+            setattr(request, name, cell.files[getattr(request, name)])
     episodes = cell.root / 'episodes'
     folders_before = set(episodes.iterdir()) if episodes.exists() else set()
     arms_before = cell.arms_at_rest()
@@ -635,6 +639,95 @@ def test_joint_trajectory(cell, arm, kind, delta):
         assert cell.client.wait_until(rejected, ANSWER_BOUND), f'{kind} command not rejected'
         cell.count(interface, False)
         cell.spin_for(0.2)
+        cell.unchanged(arms_before)
+    cell.alive()
+
+
+TEACHER_INPUTS = [
+    'path',
+    'path',
+    'empty_path',
+    'nan_path',
+    'far_path',
+    'unordered_path',
+    'long_path',
+    'many_poses',
+    'nan_wrench',
+    'inf_wrench',
+    'huge_wrench',
+]
+LIFT = np.array([0.0, 0.0, 0.02])  # m: the valid hand path lifts the flange this much
+
+
+def _back_home(cell: FuzzCell, arm: str) -> None:
+    """go_home, and wait until the arm is there (its move_is_done may still tell of the last move)."""
+    _driver_call(cell, arm, driver.GO_HOME, None)
+    home = lambda: cell.done[arm] and np.max(np.abs(cell.positions[arm] - START)) < 0.02  # noqa: E731
+    assert cell.client.wait_until(home, 30.0), f'go_home did not bring the {arm} arm back'
+    cell.arms_at_rest()
+
+
+def _teacher_path(kind: str, now: float, start: np.ndarray) -> PathMsg:
+    """A hand path of ``kind`` in sim time from ``now``, starting at the flange position ``start``."""
+    times = now + 0.2 + np.linspace(0.0, 0.4, 41)
+    points = start + np.linspace(0.0, 1.0, 41)[:, None] * LIFT
+    if kind == 'empty_path':
+        times, points = times[:0], points[:0]
+    elif kind == 'nan_path':
+        points[20, 2] = math.nan
+    elif kind == 'far_path':
+        points[-1] = [0.0, 0.0, 50.0]
+    elif kind == 'unordered_path':
+        times = times[::-1].copy()
+    elif kind == 'long_path':
+        times = now + 0.2 + np.linspace(0.0, 1000.0, 41)
+    elif kind == 'many_poses':
+        times = now + 0.2 + np.linspace(0.0, 100.0, 100_001)
+        points = np.broadcast_to(start, (100_001, 3))
+    return path_msg(times, points, 'world')
+
+
+@given(arm=st.sampled_from(ARMS), kind=st.sampled_from(TEACHER_INPUTS), force=st.sampled_from([1e308, 1e6, 500.0]))
+def test_teacher_path_and_wrench(cell, arm, kind, force):
+    """The teaching hand: a valid path pulls the flange along it; a bad path or wrench moves nothing."""
+    arms_before = cell.arms_at_rest()
+    base = Cell().base(arm)
+    flange = flange_positions(arms_before[arm], base=base)
+    interface = f'{arm}/wam/teacher_{"wrench" if kind.endswith("wrench") else "path"}'
+    if kind.endswith('wrench'):
+        wrench = WrenchStamped()
+        wrench.wrench.force.x = {'nan_wrench': math.nan, 'inf_wrench': math.inf, 'huge_wrench': force}[kind]
+        cell.teacher_wrench[arm].publish(wrench)
+        if kind == 'huge_wrench':  # clipped to teacher_max_force for teacher_force_timeout: a push, not a throw
+            cell.count(interface, True)
+            deflection = 0.0
+            deadline = time.monotonic() + 0.5
+            while time.monotonic() < deadline:
+                cell.spin()
+                deflection = max(deflection, float(np.max(np.abs(cell.positions[arm] - arms_before[arm]))))
+            # 300 N for 0.1 s pushes a holding arm by about 0.3 rad; unclipped, 1e308 N would wreck the physics.
+            # (No lower bound: the wrench topic is best effort, as a hand's force stream is; one may be lost.)
+            assert np.all(np.isfinite(cell.positions[arm])) and deflection < 1.0, f'pushed {deflection:.4f} rad'
+            _back_home(cell, arm)
+        else:
+            cell.count(interface, False)
+            cell.spin_for(0.5)
+            cell.unchanged(arms_before)
+        cell.alive()
+        return
+    path = _teacher_path(kind, cell.stamps[arm], flange)
+    cell.teacher_path[arm].publish(path)
+    if kind == 'path':
+        cell.count(interface, True)
+        lifted = lambda: np.linalg.norm(flange_positions(cell.positions[arm], base=base) - flange - LIFT) < 5e-3  # noqa: E731
+        assert cell.client.wait_until(lifted, 10.0), flange_positions(cell.positions[arm], base=base) - flange
+        end = stamp_seconds(path.poses[-1].header.stamp)
+        assert cell.client.wait_until(lambda: cell.stamps[arm] > end + 0.05, 10.0)  # the hand lets go
+        _driver_call(cell, arm, driver.HOLD_JOINT_POS, True)
+        _back_home(cell, arm)
+    else:
+        cell.count(interface, kind == 'empty_path')
+        cell.spin_for(0.8)  # past the path's start and end
         cell.unchanged(arms_before)
     cell.alive()
 

@@ -127,11 +127,23 @@ def test_bad_requests_get_success_false_and_node_keeps_serving(publisher, proces
     stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request())
     assert not stop.success and 'not recording' in stop.message
 
-    unknown = call(
-        ros_node, StartRecording, '/recorder/start', start_request(str(tmp_path / 'u.mcap'), ['/no/such/topic'])
-    )
+    # While a start waits (up to type_wait) for a publisher, the node answers: a second start as
+    # busy, a stop as not recording, both before the first start's answer.
+    client = ros_node.create_client(StartRecording, '/recorder/start')
+    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    assert wait_until(client.service_is_ready, 15.0, poll=spin)
+    waiting = client.call_async(start_request(str(tmp_path / 'u.mcap'), ['/no/such/topic']))
+    assert not wait_until(waiting.done, 0.5, poll=spin)
+    busy = call(ros_node, StartRecording, '/recorder/start', start_request(str(tmp_path / 'b.mcap')), timeout=2.0)
+    assert not busy.success and busy.message.startswith('busy'), busy.message
+    stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request(), timeout=2.0)
+    assert not stop.success and 'not recording' in stop.message
+    assert not waiting.done()
+    assert wait_until(waiting.done, 10.0, poll=spin), 'the waiting start never answered'
+    unknown = waiting.result()
+    ros_node.destroy_client(client)
     assert not unknown.success and '/no/such/topic' in unknown.message
-    assert not (tmp_path / 'u.mcap').exists()
+    assert not (tmp_path / 'u.mcap').exists() and not (tmp_path / 'b.mcap').exists()
 
     unwritable = call(ros_node, StartRecording, '/recorder/start', start_request('/proc/recorder_test/x.mcap', JS[:1]))
     assert not unwritable.success and 'cannot write' in unwritable.message

@@ -158,7 +158,7 @@ class DmpNode(Node):
     def _demonstration(self, request: FitDemonstration.Request, dt: float) -> Demonstration:
         max_chars = self.limits['max_string_length']
         if not request.mcap_file:
-            check_demonstration(self.limits, self.max_abs_position, request.demonstration, dt)
+            check_demonstration(self.limits, request.demonstration, dt)
             return demonstration_from_trajectory(request.demonstration)
         short_string('mcap_file', request.mcap_file, max_chars, 'max_string_length')
         short_string('topic', request.topic, max_chars, 'max_string_length')

@@ -18,15 +18,18 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.task import Future
 from std_srvs.srv import Trigger
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS
-from wam_cell_description.request_limits import new_file, short_string
+from wam_cell_description.request_limits import OneAtATime, new_file, short_string
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import RequestLimits, declare, declare_string_list
 from wam_dmp_node.core.files.mcap_types import canonical_type_name
@@ -128,24 +131,32 @@ class RecorderNode(Node):
         self._recording_subscriptions: List[Any] = []
         self._recording_timers: List[Any] = []
         self._use_clock = False
-        self.create_service(StartRecording, '~/start', self._on_start)
-        self.create_service(Trigger, '~/stop', self._on_stop)
+        # Reentrant: while a start waits for its topics' publishers (an awaited pause, the one
+        # executor thread free), another request is answered: a second start as busy.
+        requests = ReentrantCallbackGroup()
+        self._starting = OneAtATime('start')
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_service(StartRecording, '~/start', self._on_start, callback_group=requests)
+        self.create_service(Trigger, '~/stop', self._on_stop, callback_group=requests)
         if autostart:
             self._one_shot = self.create_timer(0.0, self._autostart)
         self.get_logger().info(f'recorder ready (output_dir {self.output_dir})')
 
     # ------------------------------------------------------------------ services
-    def _autostart(self) -> None:
+    async def _autostart(self) -> None:
         self.destroy_timer(self._one_shot)
         try:
-            path = self.start_recording('', [])
+            path = await self.start_recording('', [])
             self.get_logger().info(f'recording to {path}')
         except ValueError as err:
             self.get_logger().error(f'autostart failed: {err}')
 
-    def _on_start(self, request: StartRecording.Request, response: StartRecording.Response) -> StartRecording.Response:
+    async def _on_start(
+        self, request: StartRecording.Request, response: StartRecording.Response
+    ) -> StartRecording.Response:
         try:
-            path = self.start_recording(request.path, list(request.topics))
+            with self._starting.claim():
+                path = await self.start_recording(request.path, list(request.topics))
         except ValueError as err:
             response.success, response.message = False, str(err)
             self.get_logger().warning(f'start refused: {err}')
@@ -180,7 +191,16 @@ class RecorderNode(Node):
             index += 1
         return path
 
-    def _wait_for_types(self, topics: List[str]) -> Dict[str, Tuple[str, list]]:
+    async def _pause(self, seconds: float) -> None:
+        """Yield the executor for ``seconds`` of steady time (sim time may stand still)."""
+        done = Future()
+        timer = self.create_timer(seconds, lambda: done.done() or done.set_result(None), clock=self._steady)
+        try:
+            await done
+        finally:
+            self.destroy_timer(timer)
+
+    async def _wait_for_types(self, topics: List[str]) -> Dict[str, Tuple[str, list]]:
         """Topic -> (type, publisher infos), waiting up to ``type_wait_timeout`` for all."""
         deadline = time.monotonic() + self.type_wait
         found: Dict[str, Tuple[str, list]] = {}
@@ -199,9 +219,9 @@ class RecorderNode(Node):
                 return found
             if time.monotonic() >= deadline:
                 raise ValueError(f'no publisher on {", ".join(missing)} after {self.type_wait:g} s')
-            time.sleep(0.05)
+            await self._pause(0.05)
 
-    def start_recording(self, requested_path: str, topics: List[str]) -> Path:
+    async def start_recording(self, requested_path: str, topics: List[str]) -> Path:
         """Open a new file and subscribe; ValueError when the request cannot be served."""
         if self._writer is not None:
             raise ValueError(f'already recording to {self._writer.path}; stop it first')
@@ -221,7 +241,9 @@ class RecorderNode(Node):
             if resolved not in names:
                 names.append(resolved)
         path = new_file(str(self._resolve_path(requested_path)))
-        found = self._wait_for_types(names)
+        found = await self._wait_for_types(names)
+        if self._writer is not None:  # nothing else starts meanwhile (busy), but be explicit
+            raise ValueError(f'already recording to {self._writer.path}; stop it first')
         classes = {t: message_class(type_name) for t, (type_name, _) in found.items()}
 
         writer = McapRecordingWriter(

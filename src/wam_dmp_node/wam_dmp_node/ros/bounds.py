@@ -74,17 +74,15 @@ def check_parameters(limits: RequestLimits, max_abs_position: float, msg: DmpPar
     return steps
 
 
-def check_demonstration(limits: RequestLimits, max_abs_position: float, msg: JointTrajectory, dt: float) -> None:
-    """Sizes, first and last positions and the resampled length of a demonstration message."""
+def check_demonstration(limits: RequestLimits, msg: JointTrajectory, dt: float) -> None:
+    """Sizes and the resampled length of a demonstration message, before it is converted.
+
+    Its positions are checked once converted, with those of recorded demonstrations.
+    """
     limits.check('max_demonstration_points', len(msg.points), 'demonstration points')
     check_names(limits, 'demonstration', list(msg.joint_names))
     if not msg.points:
         return
-    for point, which in ((msg.points[0], 'first'), (msg.points[-1], 'last')):
-        if len(point.positions) == len(msg.joint_names):
-            joint_values_within(
-                f'{which} point', list(msg.joint_names), point.positions, max_abs_position, 'max_abs_position'
-            )
     span = duration_seconds(msg.points[-1].time_from_start) - duration_seconds(msg.points[0].time_from_start)
     if span > 0.0:
         limits.check('max_trajectory_steps', steps_of('demonstration', span, dt), f'demonstration samples at dt {dt:g}')
