@@ -8,7 +8,17 @@ import sysconfig
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros_ws' / 'install'
-PACKAGES = ('wam_learning_msgs', 'wam_cell_description', 'wam_dmp_node', 'wam_sim_bridge', 'wam_bringup')
+PACKAGES = (
+    'wam_learning_msgs',
+    'wam_msgs',
+    'wam_srvs',
+    'control_msgs',
+    'controller_manager_msgs',
+    'wam_cell_description',
+    'wam_dmp_node',
+    'wam_sim_bridge',
+    'wam_bringup',
+)
 EXECUTABLES = {
     'wam_dmp_node': ('learner', 'dmp', 'recorder', 'replay'),
     'wam_sim_bridge': ('sim_bridge', 'virtual_teacher'),

@@ -7,6 +7,8 @@ from ros_helpers import spin_for
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from wam_cell_description.kinematics import HOME, Cell, mirror_joint_map
+from wam_cell_description.motion import sampled_min_jerk_move
 from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
 NAMES = [f'wam_j{i}' for i in range(1, 8)]
@@ -151,3 +153,25 @@ def test_trajectory_mode_reproduces_the_demo(processes, ros_node, tmp_path):
         for p, ti in zip(points, demo_times):
             k = int(round(ti / dt))
             assert np.allclose(p.positions, q[k]) and np.allclose(p.velocities, qd[k])
+
+
+def test_trajectory_mode_refuses_a_demonstration_that_brings_the_hands_together(processes, ros_node, tmp_path):
+    cell, dt = Cell(), 0.01
+    left = sampled_min_jerk_move(HOME, np.array([0.0, 1.4, 0.0, 0.2, 0.0, 0.0, 0.0]), 2.0, dt)[0]
+    demo = {'left': left, 'right': mirror_joint_map(left, cell)}
+    path = tmp_path / 'together.mcap'
+    with McapRecordingWriter(path) as writer:
+        for arm in demo:
+            writer.add_topic(f'/{arm}/wam/joint_states', 'sensor_msgs/msg/JointState')
+        for k in range(len(left)):
+            ns = T0 + k * 10_000_000
+            for arm, q in demo.items():
+                writer.write_message(f'/{arm}/wam/joint_states', joint_state(k, ns, q[k], np.zeros(7)), ns)
+    commands = []
+    for arm in demo:
+        ros_node.create_subscription(JointTrajectory, f'/{arm}/wam/joint_trajectory', commands.append, 10)
+    proc = processes.start('wam_dmp_node', 'replay', ros_args=('-p', f'file:={path}', '-p', 'mode:=trajectory'))
+    assert run_to_exit(processes, ros_node, proc, 20.0) != 0
+    log = processes.log(proc)
+    assert 'would collide' in log and 'left wam_link' in log and 'right wam_link' in log, log
+    assert commands == []  # nothing reached the arms

@@ -28,6 +28,8 @@ ACCELERATION_LIMITS = VELOCITY_LIMITS / 0.75
 # libbarrett's home rests on the J2 and J4 stops; its J4 = 3.13 is 0.03 rad past
 # the manual's 3.1, so within_limits(HOME) is False and IK clips it on entry.
 HOME = np.array([0.0, -2.0, 0.0, 3.13, 0.0, 0.0, 0.0])
+# The mounting housing reaches this far below the shoulder (DH frame 0) to the table (docs/design.md §3.3).
+BASE_HEIGHT = 0.346
 
 # Inertial parameters as printed in the thesis's WAM script (L{i}.m, L{i}.r,
 # L{i}.I): COM in the DH link frame, inertia about the COM as
@@ -354,9 +356,10 @@ class Cell:
     l2: float = 0.0
     l3: float = 0.0
     theta: float = 0.0
+    table_height: float = -BASE_HEIGHT  # z of the table top both bases stand on (world frame)
 
     def __post_init__(self) -> None:
-        if not np.isfinite([self.l1, self.l2, self.l3, self.theta]).all():
+        if not np.isfinite([self.l1, self.l2, self.l3, self.theta, self.table_height]).all():
             raise ValueError('cell parameters must be finite')
         if np.hypot(np.hypot(self.l1, self.l2), self.l3) < 1e-6:
             raise ValueError('the two bases must not coincide')

@@ -20,10 +20,11 @@ EFFORT_LIMITS = np.array([62.6, 84.0, 50.0, 26.8, 6.9, 6.9, 1.36])
 # libbarrett wam7w.conf joint_position_control.control_signal_limit (Nm): the
 # saturation of the feedback part of the controller.
 FEEDBACK_LIMITS = np.array([25.0, 20.0, 15.0, 15.0, 5.0, 5.0, 5.0])
-BASE_HEIGHT = 0.346
+BASE_HEIGHT = kin.BASE_HEIGHT
 
 # Collision radii (m) of each link's capsule from its joint to the next joint.
-_LINK_RADII = (0.11, 0.09, 0.065, 0.06, 0.05, 0.045, 0.04)
+LINK_RADII = (0.11, 0.09, 0.065, 0.06, 0.05, 0.045, 0.04)
+BASE_RADIUS = 0.1  # the mounting housing, a cylinder from the table to 0.12 m below the shoulder
 _FLANGE_MASS = 1e-3  # keeps the flange a proper dynamic link without changing the dynamics
 
 
@@ -105,7 +106,7 @@ def wam_urdf(name: str = 'wam') -> str:
     parts = [f'<?xml version="1.0"?>\n<robot name="{name}">\n']
     base_geom = (
         f'<origin xyz="0 0 {-BASE_HEIGHT / 2 - 0.06:.6g}"/>',
-        f'<cylinder radius="0.1" length="{BASE_HEIGHT - 0.12:.6g}"/>',
+        f'<cylinder radius="{BASE_RADIUS:g}" length="{BASE_HEIGHT - 0.12:.6g}"/>',
     )
     parts.append(
         '  <link name="wam_base">\n'
@@ -123,7 +124,7 @@ def wam_urdf(name: str = 'wam') -> str:
         parts.append(
             f'  <link name="{link}">\n'
             + _inertial_xml(i)
-            + _shape_xml(*_segment_geometry(start, end, _LINK_RADII[i]), 'link_silver', '0.75 0.75 0.78 1')
+            + _shape_xml(*_segment_geometry(start, end, LINK_RADII[i]), 'link_silver', '0.75 0.75 0.78 1')
             + '  </link>\n'
         )
         rpy = _rpy(parent_T[:3, :3])

@@ -83,13 +83,22 @@ def declare_string_list(
 
 
 def declare_cell(node: Node) -> Cell:
-    """The two-arm cell's geometry from the parameters cell_l1, cell_l2, cell_l3, cell_theta."""
+    """The two-arm cell's geometry from the parameters cell_l1, cell_l2, cell_l3, cell_theta, cell_table_height."""
     p = partial(declare, node)
     return Cell(
         l1=float(p('cell_l1', Cell.l1, 'right base x in the left base frame (m)', low=-5.0, high=5.0)),
         l2=float(p('cell_l2', Cell.l2, 'right base y in the left base frame (m)', low=-5.0, high=5.0)),
         l3=float(p('cell_l3', Cell.l3, 'right base z in the left base frame (m)', low=-5.0, high=5.0)),
         theta=float(p('cell_theta', Cell.theta, 'right base rotation about z (rad)', low=-math.pi, high=math.pi)),
+        table_height=float(
+            p(
+                'cell_table_height',
+                Cell.table_height,
+                'z of the table top in the left base frame (m)',
+                low=-3.0,
+                high=0.0,
+            )
+        ),
     )
 
 

@@ -23,10 +23,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from wam_cell_description import driver_interface as driver
+from wam_cell_description.collision import DEFAULT_CLEARANCE
 from wam_cell_description.kinematics import ARMS, JOINT_NAMES
 from wam_cell_description.request_limits import OneAtATime, RequestRefused, in_range, readable_file, short_string
 from wam_cell_description.ros.node_main import run_node
-from wam_cell_description.ros.parameters import RequestLimits, declare, declare_string_list
+from wam_cell_description.ros.parameters import RequestLimits, declare, declare_cell, declare_string_list
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN
 from wam_dmp_node.core.files.demo_sources import load_demonstrations, time_scaled
 from wam_dmp_node.core.files.episode_files import (
@@ -40,7 +41,7 @@ from wam_dmp_node.core.learning.backend import KinematicBackend
 from wam_dmp_node.core.learning.episode import Episode
 from wam_dmp_node.core.learning.episode_config import EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.learning.tasks import get_task
-from wam_dmp_node.ros.backends import BackendError, RobotBackend, SimBackend
+from wam_dmp_node.ros.backends import BackendError, CollisionScreen, RobotBackend, SimBackend
 from wam_dmp_node.ros.conversions import episode_progress_msg, episode_result_msg
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
@@ -155,6 +156,18 @@ class LearnerNode(Node):
             'robot backend: max joint offset (rad) of the first point from the measured pose',
             low=0.0,
             high=1.0,
+        )
+        self.screen = CollisionScreen(
+            self,
+            declare_cell(self),
+            p(
+                'collision_clearance',
+                DEFAULT_CLEARANCE,
+                'sim and robot backends: a rollout bringing two links (or a link and the table) closer (m) '
+                'is not executed',
+                low=0.0,
+                high=0.5,
+            ),
         )
         self.limits = RequestLimits(self, LEARNER_LIMITS)
         self._starting = OneAtATime('start_episode')
@@ -333,7 +346,7 @@ class LearnerNode(Node):
 
     def _backend(self, name: str, dt: float, arms):
         if name == 'sim':
-            return SimBackend(self, self.sim_service, dt, self.execute_timeout)
+            return SimBackend(self, self.sim_service, dt, self.execute_timeout, self.screen)
         if name == 'robot':
             topics = {
                 arm: {'joint_states': self.joint_state_topics[arm], 'joint_trajectory': self.trajectory_topics[arm]}
@@ -349,6 +362,7 @@ class LearnerNode(Node):
                 self.settle_time,
                 self.state_timeout,
                 self.start_tolerance,
+                self.screen,
             )
         return KinematicBackend()
 

@@ -29,10 +29,11 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from wam_cell_description import driver_interface as driver
+from wam_cell_description.collision import DEFAULT_CLEARANCE, first_contact
 from wam_cell_description.kinematics import ARMS, VELOCITY_LIMITS
 from wam_cell_description.ros.conversions import joint_state_arrays, trajectory_duration, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
-from wam_cell_description.ros.parameters import declare, declare_string_list
+from wam_cell_description.ros.parameters import declare, declare_cell, declare_string_list
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, measured_start, slowest, time_scale_needed
 from wam_dmp_node.core.files.demo_sources import common_origin, joint_state_samples
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
@@ -108,6 +109,16 @@ class ReplayNode(Node):
                 'time to move from the measured pose to the demonstration start (s)',
                 low=0.0,
                 high=600.0,
+            )
+        )
+        self.cell = declare_cell(self)
+        self.clearance = float(
+            p(
+                'collision_clearance',
+                DEFAULT_CLEARANCE,
+                'trajectory mode: a demonstration bringing two links (or a link and the table) closer (m) is refused',
+                low=0.0,
+                high=0.5,
             )
         )
         self.time_scaling = bool(
@@ -280,6 +291,20 @@ class ReplayNode(Node):
             self._measured[arm] = None
             self.create_subscription(JointState, topic, self._state_callback(arm, names), 10)
         self._scale_to_limits()
+        self._check_clearance()
+
+    def _check_clearance(self) -> None:
+        """The replayed arms, on one time grid, keep the clearance from each other and the table; else refused."""
+        end = max(t[-1] for t, *_ in self._demos.values())
+        grid = np.arange(0.0, end + 0.5 * self.trajectory_dt, self.trajectory_dt)
+        # An arm whose demonstration ended holds its last pose, as the driver does.
+        sampled = {
+            arm: np.column_stack([np.interp(grid, t, q[:, j]) for j in range(q.shape[1])])[None]
+            for arm, (t, q, _, _) in self._demos.items()
+        }
+        (contact,) = first_contact(sampled, self.cell, self.trajectory_dt, self.clearance)
+        if contact is not None:
+            raise ValueError(f'the demonstration would collide, not replayed: {contact.describe()}')
 
     def _scale_to_limits(self) -> None:
         """Demonstrations are time-scaled, rollouts are not: one factor for every arm, so they stay in step."""

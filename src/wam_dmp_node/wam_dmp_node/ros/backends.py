@@ -21,7 +21,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from wam_cell_description.kinematics import JOINT_NAMES, VELOCITY_LIMITS
+from wam_cell_description.collision import first_contact
+from wam_cell_description.kinematics import JOINT_NAMES, VELOCITY_LIMITS, Cell
 from wam_cell_description.motion import sampled_min_jerk_move
 from wam_cell_description.ros.conversions import (
     joint_state_arrays,
@@ -38,6 +39,45 @@ from wam_learning_msgs.srv import ExecuteRollouts
 Trajectories = Mapping[str, Rollouts]
 DISCOVERY_TIMEOUT = 10.0  # s, for a new subscription to match the driver's publisher
 ARRIVAL_TIMEOUT = 3.0  # s after a move to the start pose has ended, for the arm to get there
+
+
+class CollisionScreen:
+    """Rollouts that would bring the arms (or an arm and the table) closer than ``clearance`` are not executed.
+
+    The check uses the cell's capsules (docs/design.md §3.4) on the planned trajectories of the arms
+    in the batch; each refusal is logged naming the links, the time and the distance.
+    """
+
+    def __init__(self, node: Node, cell: Cell, clearance: float) -> None:
+        self.node, self.cell, self.clearance = node, cell, clearance
+
+    def clear(self, trajectories: Trajectories, dt: float) -> np.ndarray:
+        """A mask (K,) of the rollouts that keep the clearance."""
+        contacts = first_contact({a: r.positions for a, r in trajectories.items()}, self.cell, dt, self.clearance)
+        for contact in contacts:
+            if contact is not None:
+                self.node.get_logger().warning(
+                    f'rollout {contact.rollout + 1}/{len(contacts)} not executed: {contact.describe()}'
+                )
+        return np.array([c is None for c in contacts], dtype=bool)
+
+
+def _executed_where_clear(trajectories: Trajectories, clear: np.ndarray, execute) -> dict[str, Rollouts]:
+    """``execute`` on the clear rollouts only; NaN (a rejected rollout, docs/design.md §5.3) for the others."""
+    if clear.all():
+        return execute(trajectories)
+    out = {
+        arm: Rollouts(*(np.full(np.shape(r.positions), np.nan) for _ in range(3))) for arm, r in trajectories.items()
+    }
+    if clear.any():
+        subset = {
+            arm: Rollouts(r.positions[clear], r.velocities[clear], r.accelerations[clear])
+            for arm, r in trajectories.items()
+        }
+        for arm, measured in execute(subset).items():
+            for key in ('positions', 'velocities', 'accelerations'):
+                getattr(out[arm], key)[clear] = getattr(measured, key)
+    return out
 
 
 class BackendError(RuntimeError):
@@ -95,8 +135,8 @@ def _rollout_msgs(trajectories: Trajectories, dt: float) -> list[BimanualTraject
 class SimBackend:
     """Batches through /sim_bridge/execute_rollouts, each rollout in its own physics world."""
 
-    def __init__(self, node: Node, service: str, dt: float, timeout: float) -> None:
-        self.node, self.dt, self.timeout = node, dt, timeout
+    def __init__(self, node: Node, service: str, dt: float, timeout: float, screen: CollisionScreen) -> None:
+        self.node, self.dt, self.timeout, self.screen = node, dt, timeout, screen
         self.client = node.create_client(ExecuteRollouts, service, callback_group=ReentrantCallbackGroup())
         self.service = service
 
@@ -104,6 +144,10 @@ class SimBackend:
         self.node.destroy_client(self.client)
 
     def __call__(self, trajectories: Trajectories) -> dict[str, Rollouts]:
+        # A colliding rollout is invalid like one over the limits: not executed, NaN.
+        return _executed_where_clear(trajectories, self.screen.clear(trajectories, self.dt), self._execute)
+
+    def _execute(self, trajectories: Trajectories) -> dict[str, Rollouts]:
         if not self.client.wait_for_service(timeout_sec=min(self.timeout, 5.0)):
             raise BackendError(f'{self.service} is not available')
         request = ExecuteRollouts.Request(rollouts=_rollout_msgs(trajectories, self.dt), sample_dt=self.dt)
@@ -167,8 +211,9 @@ class RobotBackend:
         settle_time: float,
         state_timeout: float,
         start_tolerance: float,
+        screen: CollisionScreen,
     ) -> None:
-        self.node, self.dt, self.dry_run = node, dt, dry_run
+        self.node, self.dt, self.dry_run, self.screen = node, dt, dry_run, screen
         # The driver's names of each arm's joints, in Barrett order wam_j1..wam_j7.
         self.joint_names = {arm: list(joint_names[arm]) for arm in topics}
         self.start_speed_fraction, self.settle_time = start_speed_fraction, settle_time
@@ -320,7 +365,12 @@ class RobotBackend:
         nt = next(iter(trajectories.values())).positions.shape[1]
         grid = self.dt * np.arange(nt)
         out = {arm: (np.empty((k, nt, 7)), np.empty((k, nt, 7))) for arm in trajectories}
+        clear = self.screen.clear(trajectories, self.dt)  # before anything moves
         for i in range(k):
+            if not clear[i]:
+                for arm in trajectories:
+                    out[arm][0][i], out[arm][1][i] = np.nan, np.nan
+                continue
             commands = {
                 arm: sampled_trajectory_msg(self.joint_names[arm], self.dt, r.positions[i], r.velocities[i])
                 for arm, r in trajectories.items()

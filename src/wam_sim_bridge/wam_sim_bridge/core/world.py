@@ -18,7 +18,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from wam_cell_description import kinematics as kin
 from wam_cell_description.kinematics import ARMS
-from wam_cell_description.urdf import BASE_HEIGHT, write_wam_urdf
+from wam_cell_description.urdf import write_wam_urdf
 
 FLANGE_LINK = 7  # PyBullet link index of wam_flange (links 0..6 are wam_link1..7)
 
@@ -50,7 +50,7 @@ class CellWorld:
         substeps: int = 2,
         gui: bool = False,
         floor: bool = True,
-        floor_z: float = -BASE_HEIGHT,
+        floor_z: float | None = None,
         initial_positions: np.ndarray | None = None,
         solver_iterations: int = 50,
     ) -> None:
@@ -73,11 +73,12 @@ class CellWorld:
             deterministicOverlappingPairs=1,
         )
         self.floor_id = None
+        table_z = self.cell.table_height if floor_z is None else float(floor_z)
         if floor:
             half = [3.0, 3.0, 0.05]
             shape = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
             visual = p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.6, 0.55, 1])
-            self.floor_id = p.createMultiBody(0, shape, visual, basePosition=[0, 0, floor_z - half[2]])
+            self.floor_id = p.createMultiBody(0, shape, visual, basePosition=[0, 0, table_z - half[2]])
         self.bodies: list[int] = []
         for arm in self.arms:
             T = self.cell.base(arm)

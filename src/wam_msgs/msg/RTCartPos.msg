@@ -1,0 +1,2 @@
+float32[3] position
+float32[3] rate_limits

@@ -1,0 +1,2 @@
+float32[3] direction
+float32    magnitude

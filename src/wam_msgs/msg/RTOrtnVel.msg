@@ -1,0 +1,2 @@
+float32[3] angular
+float32	   magnitude

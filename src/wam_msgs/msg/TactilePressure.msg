@@ -1,0 +1,2 @@
+float64[] pressure
+int32[] normalized_pressure

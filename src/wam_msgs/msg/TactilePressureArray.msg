@@ -1,0 +1,1 @@
+wam_msgs/TactilePressure[] tactile_pressures

@@ -1,0 +1,54 @@
+"""The drivers' interfaces defined in this workspace match the upstream facts (upstream_interfaces.yaml).
+
+The facts were read from each driver's source at the commit they name; the interface packages
+(src/wam_msgs, wam_srvs, control_msgs, controller_manager_msgs) must carry exactly those fields,
+so that DDS matches them on the wire with the drivers' own builds.
+"""
+
+import importlib
+from pathlib import Path
+
+import pytest
+import yaml
+
+FACTS = yaml.safe_load((Path(__file__).with_name('upstream_interfaces.yaml')).read_text())
+PARTS = {'srv': ('Request', 'Response'), 'action': ('Goal', 'Result', 'Feedback')}
+
+
+def interface_class(type_name: str):
+    """The Python class of ``pkg/kind/Name``."""
+    pkg, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def fields_of(type_name: str) -> dict:
+    kind = type_name.split('/')[1]
+    cls = interface_class(type_name)
+    if kind == 'msg':
+        return dict(cls.get_fields_and_field_types())
+    return {part.lower(): dict(getattr(cls, part).get_fields_and_field_types()) for part in PARTS[kind]}
+
+
+@pytest.mark.parametrize('type_name', sorted(FACTS['types']))
+def test_fields_match_the_upstream_definition(type_name):
+    fact = FACTS['types'][type_name]
+    assert fields_of(type_name) == fact['fields'], f'{type_name} differs from {fact["repository"]} @ {fact["commit"]}'
+
+
+@pytest.mark.parametrize('driver', sorted(FACTS['drivers']))
+def test_every_interface_a_driver_uses_is_defined(driver):
+    facts = FACTS['drivers'][driver]
+    used = {
+        t for section in ('publishes', 'subscribes', 'services', 'actions') for t in facts.get(section, {}).values()
+    }
+    for type_name in sorted(used):
+        interface_class(type_name)  # ImportError / AttributeError name the missing one
+
+
+def test_the_union_package_holds_both_drivers_messages():
+    """One wam_msgs holds Barrett's RTJointPositions and WAM-ROS2's RTJointPos, each as upstream."""
+    barrett = FACTS['types']['wam_msgs/msg/RTJointPositions']
+    wam_ros2 = FACTS['types']['wam_msgs/msg/RTJointPos']
+    assert barrett['driver'] == 'barrett_wam_node' and wam_ros2['driver'] == 'wam_ros2'
+    assert fields_of('wam_msgs/msg/RTJointPositions')['joint_states'] == 'sequence<double>'
+    assert fields_of('wam_msgs/msg/RTJointPos')['joints'] == 'sequence<float>'
