@@ -100,7 +100,12 @@ def rows() -> list[dict]:
                 met=sim['ratio'] >= 0.8,
             )
         )
-    labels = {'idle': 'idle', 'profile': 'sim profile load (rollouts, recorder, teacher)', 'hogs': 'two CPU hogs'}
+    labels = {
+        'idle': 'idle',
+        'profile': 'sim profile load (rollouts, recorder, teacher)',
+        'hogs': 'two CPU hogs',
+        'flood': '1000 joint_trajectory commands a second',
+    }
     for result in load('joint_state_lateness.json') or []:
         load_name = result['scenario'].removesuffix('_rt')
         figures = [result[a] for a in ('left', 'right')]

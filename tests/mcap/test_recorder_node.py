@@ -203,3 +203,26 @@ def test_sigkill_loses_at_most_the_last_second(publisher, processes, ros_node, t
         # Contiguous up to a message published within the last second before the kill:
         # every older message was recovered.
         assert newest >= killed_at - 1.0
+
+
+def test_autostart_records_the_default_topics_until_stopped(processes, ros_node, tmp_path):
+    # A publisher of its own: the module's may still hold samples for the recorder SIGKILLed above.
+    start_publisher(processes, '--rate', '500', '--pose-every', '10')
+    proc = processes.start(
+        'wam_dmp_node',
+        'recorder',
+        ros_args=('-p', f'output_dir:={tmp_path}', '-p', 'type_wait_timeout:=5.0', '-p', 'autostart:=true'),
+    )
+    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    assert wait_until(lambda: list(tmp_path.glob('*.mcap')), 15.0, poll=spin), processes.log(proc)
+    # While it records, a start is refused (one recording at a time), and stop finishes the file.
+    again = call(ros_node, StartRecording, '/recorder/start', start_request(str(tmp_path / 'second.mcap')))
+    assert not again.success
+    spin_for(ros_node, 1.0)
+    stop = call(ros_node, Trigger, '/recorder/stop', Trigger.Request())
+    assert stop.success, stop.message
+    (path,) = tmp_path.glob('demo_*.mcap')
+    info = read_info(path)
+    assert info.complete and set(info.channels) == set(JS + POSE), processes.log(proc)
+    assert all(info.message_counts[topic] > 0 for topic in JS + POSE), info.message_counts
+    assert processes.stop(proc, signal.SIGINT, timeout=10.0) == 0

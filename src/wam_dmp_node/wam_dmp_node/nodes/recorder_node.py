@@ -143,13 +143,20 @@ class RecorderNode(Node):
         self.get_logger().info(f'recorder ready (output_dir {self.output_dir})')
 
     # ------------------------------------------------------------------ services
-    async def _autostart(self) -> None:
+    def _autostart(self) -> None:
         self.destroy_timer(self._one_shot)
+        # A task of the executor, not this timer's callback: the wait for publishers outlives the timer.
+        self.executor.create_task(self._record_default_topics())
+
+    async def _record_default_topics(self) -> None:
         try:
-            path = await self.start_recording('', [])
+            with self._starting.claim():
+                path = await self.start_recording('', [])
             self.get_logger().info(f'recording to {path}')
         except ValueError as err:
             self.get_logger().error(f'autostart failed: {err}')
+        except Exception as err:  # noqa: BLE001 -- no exception may escape a task of the executor
+            self.get_logger().error(f'autostart failed: {err!r}')
 
     async def _on_start(
         self, request: StartRecording.Request, response: StartRecording.Response
