@@ -126,6 +126,22 @@ def test_chunk_crcs_are_written(tmp_path):
     assert all(c.uncompressed_crc == zlib.crc32(c.data) != 0 for c in chunks)
 
 
+@pytest.mark.parametrize('compression', ['zstd', 'lz4'])
+def test_a_complete_file_with_a_damaged_chunk_is_refused_not_read_with_a_gap(tmp_path, compression):
+    path = tmp_path / 'damaged.mcap'
+    write_demo(path, 400, flush_every=100, compression=compression)
+    chunks = [r for r in StreamReader(open(path, 'rb'), emit_chunks=True).records if isinstance(r, Chunk)]
+    data = bytearray(path.read_bytes())
+    start = data.find(bytes(chunks[1].data[:32]))  # inside the second chunk's compressed records
+    data[start + 8 : start + 40] = bytes(32)
+    path.write_bytes(bytes(data))
+    assert read_info(path).complete  # the summary is intact
+    with pytest.raises(ValueError, match='damaged'):
+        list(read_messages(path))
+    with pytest.raises(ValueError, match='damaged'):
+        load_joint_state_demo(path, '/left/wam/joint_states')
+
+
 def test_refuses_to_overwrite(tmp_path):
     path = tmp_path / 'x.mcap'
     path.write_bytes(b'keep')

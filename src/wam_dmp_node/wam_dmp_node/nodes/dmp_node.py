@@ -171,7 +171,11 @@ class DmpNode(Node):
         return demonstration_from_samples(t, positions, names, dt, velocities)
 
     def _refuse(self, response, message: str, unexpected: bool = False):
-        (self.get_logger().error if unexpected else self.get_logger().warning)(f'request refused: {message}')
+        # One call site per severity: rclpy refuses a call site whose severity changes between calls.
+        if unexpected:
+            self.get_logger().error(f'request refused: {message}')
+        else:
+            self.get_logger().warning(f'request refused: {message}')
         response.success = False
         response.message = message
         return response

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
 
+import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Schema
@@ -88,7 +89,9 @@ def _has_summary(path: Path) -> bool:
     return summary is not None
 
 
-_SCAN_ERRORS = (McapError, struct.error, ValueError, EOFError, IndexError, MemoryError)
+# A damaged chunk fails its decompression before its CRC is checked (lz4 raises RuntimeError).
+_DECOMPRESSION_ERRORS = (zstandard.ZstdError, RuntimeError)
+_SCAN_ERRORS = (McapError, struct.error, ValueError, EOFError, IndexError, MemoryError, *_DECOMPRESSION_ERRORS)
 
 
 def _scan(path: Path) -> Iterator[Tuple[Dict[int, Schema], Dict[int, Channel], Message]]:
@@ -132,8 +135,12 @@ def _scan(path: Path) -> Iterator[Tuple[Dict[int, Schema], Dict[int, Channel], M
 def _iter_raw(path: Path) -> Iterator[Tuple[Optional[Schema], Channel, Message]]:
     if _has_summary(path):
         with open(path, 'rb') as f:
-            for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
-                yield schema, channel, message
+            try:
+                for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
+                    yield schema, channel, message
+            except _SCAN_ERRORS as err:
+                # A complete file with a damaged chunk: refused, not read with a gap in it.
+                raise ValueError(f'{path} is damaged: {type(err).__name__}: {err}') from None
         return
     for schemas, channels, message in _scan(path):
         channel = channels.get(message.channel_id)
