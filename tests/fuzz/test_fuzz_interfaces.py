@@ -140,10 +140,15 @@ class FuzzCell:
         return state
 
     def arms_at_rest(self, timeout: float = 10.0) -> dict:
-        """Both arms' joint positions once neither is moving."""
+        """Both arms' joint positions once neither is moving: done, and settled (a move ends within 0.02 rad)."""
+        deadline = time.monotonic() + timeout
         assert self.client.wait_until(lambda: all(self.done.get(arm) for arm in ARMS), timeout), 'an arm kept moving'
-        self.spin_for(0.1)
-        return {arm: self.positions[arm].copy() for arm in ARMS}
+        while True:
+            before = {arm: self.positions[arm].copy() for arm in ARMS}
+            self.spin_for(0.1)
+            if all(np.max(np.abs(self.positions[arm] - before[arm])) < 2e-4 for arm in ARMS):
+                return {arm: self.positions[arm].copy() for arm in ARMS}
+            assert time.monotonic() < deadline, 'an arm did not settle'
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
@@ -668,8 +673,13 @@ def _back_home(cell: FuzzCell, arm: str) -> None:
 
 
 def _teacher_path(kind: str, now: float, start: np.ndarray) -> PathMsg:
-    """A hand path of ``kind`` in sim time from ``now``, starting at the flange position ``start``."""
-    times = now + 0.2 + np.linspace(0.0, 0.4, 41)
+    """A hand path of ``kind`` in sim time from ``now``, starting at the flange position ``start``.
+
+    The valid one starts 1.5 s ahead: the bridge may still be converting the 100 001 poses of the
+    example before, and a path that arrives after its end is (rightly) nothing to follow.
+    """
+    lead = 1.5 if kind == 'path' else 0.2
+    times = now + lead + np.linspace(0.0, 0.4, 41)
     points = start + np.linspace(0.0, 1.0, 41)[:, None] * LIFT
     if kind == 'empty_path':
         times, points = times[:0], points[:0]
