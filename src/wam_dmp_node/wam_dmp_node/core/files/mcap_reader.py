@@ -89,9 +89,11 @@ def _has_summary(path: Path) -> bool:
     return summary is not None
 
 
-# A damaged chunk fails its decompression before its CRC is checked (lz4 raises RuntimeError).
-_DECOMPRESSION_ERRORS = (zstandard.ZstdError, RuntimeError)
-_SCAN_ERRORS = (McapError, struct.error, ValueError, EOFError, IndexError, MemoryError, *_DECOMPRESSION_ERRORS)
+_SCAN_ERRORS = (McapError, struct.error, ValueError, EOFError, IndexError, MemoryError)
+# Where chunks are decompressed, a damaged one fails there before its CRC is checked (lz4 raises
+# RuntimeError); caught only around decompression, so that a RuntimeError elsewhere is not taken
+# for a damaged file.
+_CHUNK_ERRORS = (*_SCAN_ERRORS, zstandard.ZstdError, RuntimeError)
 
 
 def _scan(path: Path) -> Iterator[Tuple[Dict[int, Schema], Dict[int, Channel], Message]]:
@@ -123,7 +125,7 @@ def _scan(path: Path) -> Iterator[Tuple[Dict[int, Schema], Dict[int, Channel], M
             if isinstance(record, Chunk):
                 try:
                     inner = breakup_chunk(record, validate_crc=True)
-                except _SCAN_ERRORS:
+                except _CHUNK_ERRORS:
                     continue
                 for message in records_of(inner):
                     yield schemas, channels, message
@@ -138,7 +140,7 @@ def _iter_raw(path: Path) -> Iterator[Tuple[Optional[Schema], Channel, Message]]
             try:
                 for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
                     yield schema, channel, message
-            except _SCAN_ERRORS as err:
+            except _CHUNK_ERRORS as err:
                 # A complete file with a damaged chunk: refused, not read with a gap in it.
                 raise ValueError(f'{path} is damaged: {type(err).__name__}: {err}') from None
         return
