@@ -14,7 +14,7 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 # The core modules import without ROS: make them importable from a plain checkout too.
-for package in ('wam_cell_description', 'wam_dmp_node', 'wam_sim_bridge', 'wam_bringup'):
+for package in ('wam_cell_description', 'wam_dmp_node', 'wam_sim_bridge', 'wam_driver_adapter', 'wam_bringup'):
     source = str(ROOT / 'src' / package)
     if source not in sys.path:
         sys.path.append(source)

@@ -9,6 +9,7 @@
 
   <exec_depend>wam_dmp_node</exec_depend>
   <exec_depend>wam_sim_bridge</exec_depend>
+  <exec_depend>wam_driver_adapter</exec_depend>
   <exec_depend>wam_cell_description</exec_depend>
   <exec_depend>wam_learning_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/FitDemonstration.srv"
   "srv/GenerateTrajectory.srv"
   "srv/GetEpisodeStatus.srv"
+  "srv/MoveToJoints.srv"
   "srv/StartEpisode.srv"
   "srv/StartRecording.srv"
   DEPENDENCIES builtin_interfaces trajectory_msgs

@@ -10,7 +10,7 @@ import pytest
 from wam_bringup.cell import Cell, find_executable, node_command
 from wam_bringup.profiles import available_profiles, load_profile, parse_override, share_dir
 
-PROFILES = ('sim', 'real_wam_node', 'real_ros2_control')
+PROFILES = ('sim', 'barrett_wam_node', 'wam_ros2', 'geodude_ros2_control', 'real_ros2_control')
 
 
 def test_installed_profiles():
@@ -68,7 +68,7 @@ def _fake_launch_modules(monkeypatch):
 
 
 @pytest.mark.parametrize(
-    'launch_file,default', [('sim_cell.launch.py', 'sim'), ('real_cell.launch.py', 'real_wam_node')]
+    'launch_file,default', [('sim_cell.launch.py', 'sim'), ('real_cell.launch.py', 'barrett_wam_node')]
 )
 def test_launch_files_describe_the_cell_graph(monkeypatch, tmp_path, launch_file, default):
     _fake_launch_modules(monkeypatch)

@@ -52,3 +52,26 @@ def test_the_union_package_holds_both_drivers_messages():
     assert barrett['driver'] == 'barrett_wam_node' and wam_ros2['driver'] == 'wam_ros2'
     assert fields_of('wam_msgs/msg/RTJointPositions')['joint_states'] == 'sequence<double>'
     assert fields_of('wam_msgs/msg/RTJointPos')['joints'] == 'sequence<float>'
+
+
+@pytest.mark.parametrize('driver', sorted(FACTS['drivers']))
+def test_the_cells_driver_spec_is_the_upstream_driver(driver):
+    """Every name, type, joint name, rate and timeout of the cell's DriverSpec is the driver's own."""
+    from driver_facts import served_by, upstream_name
+
+    from wam_cell_description.driver_interface import driver_spec
+
+    facts, spec = FACTS['drivers'][driver], driver_spec(driver)
+    served = served_by(driver)  # KeyError: a name the driver does not have
+    assert all(served[s] for s in ('publishes', 'subscribes'))
+    for name, type_name in [(spec.command, spec.command_type)] + [(n, t) for n, t in spec.services.values()]:
+        upstream = upstream_name(driver, name, 'left')
+        section = 'subscribes' if name == spec.command else 'services'
+        assert facts[section][upstream] == type_name, f'{driver}: {upstream}'
+    names = facts['joint_names']
+    for arm in ('left', 'right'):
+        expected = names[arm] if isinstance(names, dict) else names
+        assert list(spec.arm_joint_names(arm)) == expected
+    assert spec.rate_hz == facts['rate_hz']
+    assert spec.command_timeout == facts['command_timeout_s']
+    assert spec.first_command_executed == facts.get('first_command_is_executed', True)

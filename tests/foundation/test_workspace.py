@@ -17,11 +17,13 @@ PACKAGES = (
     'wam_cell_description',
     'wam_dmp_node',
     'wam_sim_bridge',
+    'wam_driver_adapter',
     'wam_bringup',
 )
 EXECUTABLES = {
     'wam_dmp_node': ('learner', 'dmp', 'recorder', 'replay'),
     'wam_sim_bridge': ('sim_bridge', 'virtual_teacher'),
+    'wam_driver_adapter': ('driver_adapter',),
     'wam_bringup': ('cell',),
 }
 

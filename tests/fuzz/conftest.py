@@ -25,6 +25,14 @@ settings.register_profile('ci', derandomize=True, **_common)
 settings.register_profile('fuzz', derandomize=False, **_common)
 settings.load_profile(PROFILE)
 
+
+def examples(ci: int) -> settings:
+    """Settings for an interface whose examples are slow (a move of the arms): ``ci`` of them in CI."""
+    if PROFILE == 'ci' and 'WAM_FUZZ_EXAMPLES' not in os.environ:
+        return settings(max_examples=ci)
+    return settings()
+
+
 # interface -> outcome ('accepted' / 'refused') -> count.
 _COUNTS: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
 

@@ -109,7 +109,7 @@ def test_hold_free_drive_and_external_force(world):
 
 
 def test_go_home_move_is_velocity_limited():
-    move = min_jerk_move(np.zeros(7), np.clip(kin.HOME, kin.JOINT_LOWER, kin.JOINT_UPPER), 0.5)
+    move = min_jerk_move(np.zeros(7), kin.HOME_IN_LIMITS, 0.5)
     t = np.linspace(0, move.times[-1], 2001)
     _, qd, _ = interpolate(move, t)
     assert np.all(np.abs(qd).max(axis=0) <= 0.5 * kin.VELOCITY_LIMITS + 1e-9)

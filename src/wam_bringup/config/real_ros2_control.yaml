@@ -1,8 +1,9 @@
 description: >-
-  real WAMs under ros2_control (bimanual hardware interface): one joint_state_broadcaster
-  publishing both arms on /joint_states with prefixed joint names, and a
-  joint_trajectory_controller per arm (<controller>/joint_trajectory); the controller
-  manager runs on the robot side and is not started here.
+  real WAMs under a generic ros2_control cell whose joint_trajectory_controllers are named
+  left_arm_controller and right_arm_controller: one joint_state_broadcaster publishing both arms
+  on /joint_states with prefixed joint names; the learner commands the controllers' topics
+  directly, without the driver adapter (no free drive, no watchdog). For the geodude cell use
+  geodude_ros2_control.
 nodes:
   dmp:
     package: wam_dmp_node

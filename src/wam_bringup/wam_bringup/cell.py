@@ -1,7 +1,7 @@
 """The `cell` launcher: starts the graph of a profile as processes, without `ros2 launch`.
 
     cell sim                                  # the simulated cell
-    cell real_wam_node --set learner.dry_run=true
+    cell barrett_wam_node --set learner.dry_run=true
     cell --list
 
 Each node runs as `install/<pkg>/lib/<pkg>/<exe> --ros-args ...`, exactly what

@@ -60,7 +60,7 @@ def share_dir() -> Path:
 
 
 def profile_path(profile: str) -> Path:
-    """A profile name (sim, real_wam_node, ...) or a path to a YAML file."""
+    """A profile name (sim, barrett_wam_node, ...) or a path to a YAML file."""
     path = Path(profile)
     if path.suffix in ('.yaml', '.yml') and path.is_file():
         return path

@@ -28,6 +28,8 @@ ACCELERATION_LIMITS = VELOCITY_LIMITS / 0.75
 # libbarrett's home rests on the J2 and J4 stops; its J4 = 3.13 is 0.03 rad past
 # the manual's 3.1, so within_limits(HOME) is False and IK clips it on entry.
 HOME = np.array([0.0, -2.0, 0.0, 3.13, 0.0, 0.0, 0.0])
+# Where the cell's go_home moves an arm: libbarrett's home clipped into the limits (J4 3.13 -> 3.1).
+HOME_IN_LIMITS = np.clip(HOME, JOINT_LOWER, JOINT_UPPER)
 # The mounting housing reaches this far below the shoulder (DH frame 0) to the table (docs/design.md §3.3).
 BASE_HEIGHT = 0.346
 

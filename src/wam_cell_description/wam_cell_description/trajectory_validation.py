@@ -155,6 +155,25 @@ def validate_trajectory(
     return ValidTrajectory(t, q, v, a)
 
 
+def checked_joint_positions(values: Sequence[float]) -> np.ndarray:
+    """Seven finite joint positions within the joint limits (to POSITION_TOLERANCE), clipped into them.
+
+    ValueError naming what is wrong otherwise.
+    """
+    if len(values) != 7:
+        raise ValueError(f'need 7 joint positions, got {len(values)}')
+    q = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise ValueError('a joint position is not finite')
+    outside = np.flatnonzero((q < kin.JOINT_LOWER - POSITION_TOLERANCE) | (q > kin.JOINT_UPPER + POSITION_TOLERANCE))
+    if outside.size:
+        j = int(outside[0])
+        raise ValueError(
+            f'joint {j + 1} position {q[j]:.4g} rad is outside [{kin.JOINT_LOWER[j]:g}, {kin.JOINT_UPPER[j]:g}]'
+        )
+    return np.clip(q, kin.JOINT_LOWER, kin.JOINT_UPPER)
+
+
 def measured_start(
     measured: np.ndarray, lower: np.ndarray = kin.JOINT_LOWER, upper: np.ndarray = kin.JOINT_UPPER
 ) -> np.ndarray:

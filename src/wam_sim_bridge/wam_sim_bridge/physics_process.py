@@ -45,7 +45,8 @@ from wam_cell_description.ros.conversions import fill_joint_state, fill_pose, st
 from .core.controller import ArmController
 from .core.world import CellWorld
 
-# Layout of the shared state block: a sequence counter, then per arm its joint positions (7).
+# Layout of the shared state block: a sequence counter, per arm its joint positions (7), then per
+# arm 1.0 while a move (trajectory, streamed set-points) runs.
 _SEQ = 0
 _HEADER = 1
 
@@ -56,7 +57,9 @@ class LoopConfig:
 
     world_kwargs: dict
     initial_positions: np.ndarray  # (n_arms, 7)
-    topics: dict  # kind -> list of per-arm resolved topic names (joint_states, pose, move_is_done)
+    # kind -> per-arm resolved topic names (joint_states, pose, move_is_done); None: not published.
+    # Arms with the same joint_states topic share one message (a ros2_control joint_state_broadcaster).
+    topics: dict
     clock_topic: str | None  # resolved /clock, or None for no clock
     clock_every: int  # publish /clock every this many ticks
     status_every: int  # publish move_is_done every this many ticks
@@ -67,7 +70,7 @@ class LoopConfig:
     force_ticks: int  # a teacher wrench is applied for this many ticks
     max_lag: float  # s behind schedule before the schedule is re-anchored
     realtime_priority: int  # SCHED_FIFO priority of the loop thread; 0 = normal scheduling
-    joint_names: tuple
+    joint_names: tuple  # per arm, the joint names of its joint_states
 
 
 class HandPath:
@@ -106,7 +109,7 @@ class PhysicsLoop:
         """Start the physics process and wait (bounded) until its loop runs."""
         self.n_arms = len(config.initial_positions)
         ctx = mp.get_context('spawn')
-        self._shared = ctx.RawArray('d', _HEADER + self.n_arms * 7)
+        self._shared = ctx.RawArray('d', _HEADER + self.n_arms * 8)
         # Callbacks of a multi-threaded executor send concurrently; a Connection is not thread-safe.
         self._send_lock = threading.Lock()
         self._conn, child = ctx.Pipe()
@@ -141,7 +144,11 @@ class PhysicsLoop:
             before = shared[_SEQ]
             block = np.frombuffer(shared, dtype=float).copy()
             if before == shared[_SEQ] and int(before) % 2 == 0:
-                return block[_HEADER:].reshape(self.n_arms, 7)
+                return block[_HEADER : _HEADER + self.n_arms * 7].reshape(self.n_arms, 7)
+
+    def moving(self) -> np.ndarray:
+        """Per arm, True while a move runs (move_is_done false) at the latest tick."""
+        return np.frombuffer(self._shared, dtype=float)[_HEADER + self.n_arms * 7 :] > 0.5
 
     def close(self, timeout: float = 5.0) -> None:
         """Stop the loop (bounded wait, then kill)."""
@@ -234,15 +241,28 @@ class _Loop:
 
     def _make_messages(self, state_qos, latest_qos) -> None:
         node, topics = self.node, self.config.topics
-        self.pub_js = [node.create_publisher(JointState, t, state_qos) for t in topics[driver.JOINT_STATES]]
-        self.pub_pose = [node.create_publisher(PoseStamped, t, state_qos) for t in topics[driver.POSE]]
-        self.pub_done = [node.create_publisher(Bool, t, state_qos) for t in topics[driver.MOVE_IS_DONE]]
+        # One joint_states message per topic; each arm fills its slice of it.
+        state_topics = list(dict.fromkeys(topics[driver.JOINT_STATES]))
+        self.pub_js = [node.create_publisher(JointState, t, state_qos) for t in state_topics]
+        self.js_slices = []
+        names_by_topic: dict[str, list] = {t: [] for t in state_topics}
+        for b, t in enumerate(topics[driver.JOINT_STATES]):
+            start = len(names_by_topic[t])
+            names_by_topic[t].extend(self.config.joint_names[b])
+            self.js_slices.append((state_topics.index(t), slice(start, start + 7)))
+        self.js_msgs = [JointState(name=names_by_topic[t]) for t in state_topics]
+        self.js_values = [np.zeros((3, len(names_by_topic[t]))) for t in state_topics]
+        self.pub_pose = [
+            None if t is None else node.create_publisher(PoseStamped, t, state_qos) for t in topics[driver.POSE]
+        ]
+        self.pub_done = [
+            None if t is None else node.create_publisher(Bool, t, state_qos) for t in topics[driver.MOVE_IS_DONE]
+        ]
         self.pub_clock = (
             node.create_publisher(Clock, self.config.clock_topic, latest_qos) if self.config.clock_topic else None
         )
-        # One message per arm and topic, refilled every tick: publish() has copied it into the
+        # One message per topic, refilled every tick: publish() has copied it into the
         # middleware when it returns, and no per-tick objects means fewer collections.
-        self.js_msgs = [JointState(name=list(self.config.joint_names)) for _ in self.pub_js]
         self.pose_msgs = [PoseStamped() for _ in self.pub_pose]
         for ps in self.pose_msgs:
             ps.header.frame_id = 'world'
@@ -262,6 +282,8 @@ class _Loop:
         b = command[1]
         if kind == 'track':
             self.ctrl[b].track(command[2])
+        elif kind == 'stream':
+            self.ctrl[b].stream(*command[2:])
         elif kind == 'hold':
             self.ctrl[b].hold(self._q[b])
         elif kind == 'free':
@@ -293,7 +315,8 @@ class _Loop:
         cfg, w, dt = self.config, self.world, self.dt
         n_arms = len(self.ctrl)
         view = np.frombuffer(self.shared, dtype=float)
-        positions_view = view[_HEADER:].reshape(n_arms, 7)
+        positions_view = view[_HEADER : _HEADER + n_arms * 7].reshape(n_arms, 7)
+        moving_view = view[_HEADER + n_arms * 7 :]
         self._q, _ = w.states()
         anchor_wall, anchor_tick = time.monotonic(), 0
         wall_epoch = time.time() - anchor_wall
@@ -325,6 +348,7 @@ class _Loop:
                         w.apply_flange_force(b, self._hand_force(b, *target))
             view[_SEQ] += 1
             positions_view[:] = q
+            moving_view[:] = [not c.move_is_done for c in self.ctrl]
             view[_SEQ] += 1
             poses = [w.flange_pose(b) for b in range(n_arms)]
             w.step()
@@ -344,12 +368,16 @@ class _Loop:
 
     def _publish(self, q, qd, tau, poses, stamp_s: float, status: bool) -> None:
         stamp = stamp_msg(stamp_s)
-        for b, (js, ps) in enumerate(zip(self.js_msgs, self.pose_msgs)):
-            fill_joint_state(js, stamp, q[b], qd[b], tau[b])
-            self.pub_js[b].publish(js)
-            fill_pose(ps, stamp, *poses[b])
-            self.pub_pose[b].publish(ps)
-            if status:
+        for b, (index, columns) in enumerate(self.js_slices):
+            self.js_values[index][:, columns] = q[b], qd[b], tau[b]
+        for js, values, publisher in zip(self.js_msgs, self.js_values, self.pub_js):
+            fill_joint_state(js, stamp, *values)
+            publisher.publish(js)
+        for b, ps in enumerate(self.pose_msgs):
+            if self.pub_pose[b] is not None:
+                fill_pose(ps, stamp, *poses[b])
+                self.pub_pose[b].publish(ps)
+            if status and self.pub_done[b] is not None:
                 self.done_msg.data = self.ctrl[b].move_is_done
                 self.pub_done[b].publish(self.done_msg)
 

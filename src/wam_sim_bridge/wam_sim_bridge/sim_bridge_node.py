@@ -15,6 +15,10 @@ Per arm, in namespace ``<ns>`` (default ``/left/wam`` and ``/right/wam``):
                     applied for teacher_force_timeout s of sim time after each message
   go_home (std_srvs/Trigger), hold_joint_pos (std_srvs/SetBool, false = free drive),
   gravity_comp (std_srvs/SetBool)
+With ``driver_interface`` set to one of the real drivers (barrett_wam_node, wam_ros2,
+geodude_ros2_control), the arms are served by that driver's names, types, rates, timeouts and
+service replies instead (driver_emulation.py, docs/drivers.md), each WAM arm in its
+``driver_namespaces`` entry; the teaching hand's topics stay in ``/<arm>/wam``.
 Node-wide: ``/sim_bridge/execute_rollouts`` (wam_learning_msgs/srv/ExecuteRollouts), rejection
 reasons on ``/sim_bridge/rejections`` (std_msgs/String "<arm>: <reason>", reliable, transient
 local, depth 50) and ``/clock`` (at clock_rate) when use_sim_clock is true.
@@ -51,16 +55,17 @@ from wam_cell_description import driver_interface as driver
 from wam_cell_description import kinematics as kin
 from wam_cell_description.motion import min_jerk_move
 from wam_cell_description.request_limits import OneAtATime, RequestRefused
-from wam_cell_description.ros.conversions import path_arrays, trajectory_duration, trajectory_fields, trajectory_msg
+from wam_cell_description.ros.conversions import path_arrays, trajectory_fields, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
-from wam_cell_description.ros.parameters import RequestLimits, declare, declare_cell
-from wam_cell_description.trajectory_validation import TrajectoryRejected, validate_trajectory
+from wam_cell_description.ros.parameters import COMMAND_LIMITS, RequestLimits, checked_command, declare, declare_cell
+from wam_cell_description.trajectory_validation import TrajectoryRejected, checked_joint_positions, validate_trajectory
 from wam_learning_msgs.msg import BimanualTrajectory
-from wam_learning_msgs.srv import ExecuteRollouts
+from wam_learning_msgs.srv import ExecuteRollouts, MoveToJoints
 
 from .core.controller import build_reference
 from .core.rollouts import ArmCommand, RolloutEngine, RolloutWorker
 from .core.world import ARMS, CellWorld, default_start
+from .driver_emulation import DriverEmulation
 from .physics_process import HandPath, LoopConfig, PhysicsLoop
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
@@ -76,12 +81,10 @@ REJECTION_QOS = QoSProfile(
 WORKSPACE_RADIUS = 3.0  # m around the world origin: a hand target outside is no hand
 BRIDGE_LIMITS = {
     'max_rollouts_per_batch': (256, 'rollouts in one execute_rollouts request'),
-    'max_trajectory_points': (30_000, 'points of one arm trajectory (joint_trajectory or a rollout)'),
-    'max_rollout_seconds': (120, 'duration of one rollout or joint_trajectory command (s)'),
+    **COMMAND_LIMITS,
     'max_batch_seconds': (1800, 'simulated seconds of one execute_rollouts batch (sum over its rollouts)'),
     'max_path_poses': (100_000, 'poses of one teacher_path'),
     'max_path_seconds': (120, 'duration of one teacher_path (s); it is sampled every tick'),
-    'max_joint_names': (64, 'joint names of one trajectory'),
 }
 
 
@@ -101,17 +104,6 @@ def checked_path(msg: Path, limits: RequestLimits) -> tuple[np.ndarray, np.ndarr
     return times, points
 
 
-def checked_command(msg: JointTrajectory, limits: RequestLimits, what: str) -> float:
-    """Sizes and duration of a trajectory message, before any conversion; its duration (s)."""
-    limits.check('max_trajectory_points', len(msg.points), f'{what} points')
-    limits.check('max_joint_names', len(msg.joint_names), f'{what} joint names')
-    duration = trajectory_duration(msg)
-    if not math.isfinite(duration) or duration < 0.0:
-        raise ValueError(f'{what}: the last time_from_start is {duration}')
-    limits.check('max_rollout_seconds', duration, f'{what} duration (s)')
-    return duration
-
-
 class SimBridgeNode(Node):
     """PyBullet two-WAM cell serving the per-arm driver interface."""
 
@@ -119,6 +111,17 @@ class SimBridgeNode(Node):
         super().__init__('sim_bridge')
         p = partial(declare, self)
         self.arm_names = list(p('arms', list(ARMS), 'arms in the cell (left, right or both)'))
+        interface = str(
+            p('driver_interface', driver.NATIVE, f'the interface served: {", ".join(driver.DRIVER_INTERFACES)}')
+        )
+        self.driver = None if interface == driver.NATIVE else driver.driver_spec(interface)
+        driver_namespaces = list(
+            p(
+                'driver_namespaces',
+                [driver.DEFAULT_DRIVER_NAMESPACES[a] for a in self.arm_names],
+                "each arm's namespace of a real driver's per-arm names (driver_interface not native)",
+            )
+        )
         namespaces = list(
             p('namespaces', [driver.namespace(a) for a in self.arm_names], 'driver namespace of each arm')
         )
@@ -188,8 +191,10 @@ class SimBridgeNode(Node):
         use_worker = bool(
             p('rollout_worker_process', True, 'run batch rollouts in a child process (false: in this process)')
         )
-        if len(namespaces) != len(self.arm_names) or self.rate <= 0 or physics_rate < self.rate:
-            raise ValueError('need one namespace per arm and 0 < publish_rate <= physics_rate')
+        if len(namespaces) != len(self.arm_names) or len(driver_namespaces) != len(self.arm_names):
+            raise ValueError('need one namespace and one driver namespace per arm')
+        if self.rate <= 0 or physics_rate < self.rate:
+            raise ValueError('need 0 < publish_rate <= physics_rate')
         if not 0 < clock_rate <= self.rate or not 0 < status_rate <= self.rate:
             raise ValueError('clock_rate and status_rate must be in (0, publish_rate]')
         if not 0 <= priority <= 99 or not max_lag > 0:
@@ -209,16 +214,13 @@ class SimBridgeNode(Node):
         self._gravity_comp = [True] * len(self.arm_names)
         self._closing = False  # set when the node shuts down: a batch cut short then is no error
         ns_list = ['/' + ns.strip('/') for ns in namespaces]
-        resolve = self.resolve_topic_name
+        self.driver_namespaces = dict(zip(self.arm_names, driver_namespaces))
         self._loop = PhysicsLoop(
             LoopConfig(
                 world_kwargs=dict(world_kwargs, gui=gui),
                 initial_positions=q0,
-                topics={
-                    kind: [resolve(f'{ns}/{kind}') for ns in ns_list]
-                    for kind in (driver.JOINT_STATES, driver.POSE, driver.MOVE_IS_DONE)
-                },
-                clock_topic=resolve('/clock') if self.use_sim_clock else None,
+                topics=self._state_topics(ns_list),
+                clock_topic=self.resolve_topic_name('/clock') if self.use_sim_clock else None,
                 clock_every=max(1, int(round(self.rate / clock_rate))),
                 status_every=max(1, int(round(self.rate / status_rate))),
                 sim_stamps=self.use_sim_clock,
@@ -228,7 +230,10 @@ class SimBridgeNode(Node):
                 force_ticks=max(1, int(round(force_timeout / self.dt))),
                 max_lag=max_lag,
                 realtime_priority=priority,
-                joint_names=tuple(kin.JOINT_NAMES),
+                joint_names=tuple(
+                    kin.JOINT_NAMES if self.driver is None else self.driver.arm_joint_names(arm)
+                    for arm in self.arm_names
+                ),
             )
         )
         try:
@@ -236,10 +241,30 @@ class SimBridgeNode(Node):
         except BaseException:  # e.g. a shutdown during start-up: never leave the physics process behind
             self._loop.close()
             raise
+        served = 'the cell interface' if self.driver is None else f'the {self.driver.name} interface'
         self.get_logger().info(
-            f'sim_bridge: arms {self.arm_names} in {ns_list}, {self.rate:g} Hz loop ({self._loop.scheduling}), '
+            f'sim_bridge: arms {self.arm_names} ({served}), {self.rate:g} Hz loop ({self._loop.scheduling}), '
             f'physics {physics_rate:g} Hz, sim clock {f"{clock_rate:g} Hz" if self.use_sim_clock else "off"}'
         )
+
+    def _state_topics(self, ns_list: list[str]) -> dict[str, list[str | None]]:
+        """Per kind (joint_states, pose, move_is_done), each arm's resolved topic or None."""
+        resolve = self.resolve_topic_name
+        if self.driver is None:
+            kinds = (driver.JOINT_STATES, driver.POSE, driver.MOVE_IS_DONE)
+            return {kind: [resolve(f'{ns}/{kind}') for ns in ns_list] for kind in kinds}
+        names = {
+            driver.JOINT_STATES: self.driver.joint_states,
+            driver.POSE: self.driver.pose,
+            driver.MOVE_IS_DONE: self.driver.status,
+        }
+        return {
+            kind: [
+                None if name is None else resolve(self.driver.resolve(arm, name, self.driver_namespaces))
+                for arm in self.arm_names
+            ]
+            for kind, name in names.items()
+        }
 
     def _serve(self, ns_list: list[str], world_kwargs: dict, use_worker: bool) -> None:
         """The node's side: rollout worker, subscriptions, services."""
@@ -248,14 +273,11 @@ class SimBridgeNode(Node):
         self.exit_code: int | None = None
 
         cbg = ReentrantCallbackGroup()
+        if self.driver is not None:
+            self._emulation = DriverEmulation(self, self.driver, self.driver_namespaces, cbg)
         for b, ns in enumerate(ns_list):
-            self.create_subscription(
-                JointTrajectory,
-                f'{ns}/{driver.JOINT_TRAJECTORY}',
-                lambda m, b=b: self._on_trajectory(b, m),
-                STATE_QOS,
-                callback_group=MutuallyExclusiveCallbackGroup(),  # an arm's commands in the order sent
-            )
+            if self.driver is None:
+                self._serve_native_arm(b, ns, cbg)
             self.create_subscription(
                 WrenchStamped,
                 f'{ns}/{driver.TEACHER_WRENCH}',
@@ -270,21 +292,37 @@ class SimBridgeNode(Node):
                 PATH_QOS,
                 callback_group=cbg,
             )
-            self.create_service(
-                Trigger, f'{ns}/{driver.GO_HOME}', lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg
-            )
-            self.create_service(
-                SetBool, f'{ns}/{driver.HOLD_JOINT_POS}', lambda rq, rs, b=b: self._hold(b, rq, rs), callback_group=cbg
-            )
-            self.create_service(
-                SetBool,
-                f'{ns}/{driver.GRAVITY_COMP}',
-                lambda rq, rs, b=b: self._gravity_comp_srv(b, rq, rs),
-                callback_group=cbg,
-            )
         self.pub_reject = self.create_publisher(String, '/sim_bridge/rejections', REJECTION_QOS)
         self.create_service(ExecuteRollouts, '/sim_bridge/execute_rollouts', self._execute_rollouts, callback_group=cbg)
         self.create_timer(0.5, self._watch_loop, callback_group=cbg)
+
+    def _serve_native_arm(self, b: int, ns: str, cbg) -> None:
+        """The cell's own interface of one arm (driver_interface native)."""
+        self.create_subscription(
+            JointTrajectory,
+            f'{ns}/{driver.JOINT_TRAJECTORY}',
+            lambda m, b=b: self._on_trajectory(b, m),
+            STATE_QOS,
+            callback_group=MutuallyExclusiveCallbackGroup(),  # an arm's commands in the order sent
+        )
+        self.create_service(
+            Trigger, f'{ns}/{driver.GO_HOME}', lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg
+        )
+        self.create_service(
+            SetBool, f'{ns}/{driver.HOLD_JOINT_POS}', lambda rq, rs, b=b: self._hold(b, rq, rs), callback_group=cbg
+        )
+        self.create_service(
+            SetBool,
+            f'{ns}/{driver.GRAVITY_COMP}',
+            lambda rq, rs, b=b: self._gravity_comp_srv(b, rq, rs),
+            callback_group=cbg,
+        )
+        self.create_service(
+            MoveToJoints,
+            f'{ns}/{driver.JOINT_MOVE}',
+            lambda rq, rs, b=b: self._joint_move(b, rq, rs),
+            callback_group=cbg,
+        )
 
     def _watch_loop(self) -> None:
         if self.exit_code is None and not self._loop.alive():
@@ -311,24 +349,59 @@ class SimBridgeNode(Node):
 
     # --- commands ----------------------------------------------------------------------------
 
-    def _reject(self, b: int, reason: str) -> None:
+    def _reject(self, b: int, reason: str, hold: bool = True) -> None:
+        """Log and publish a rejected command; the arm holds unless ``hold`` is false (it is not this driver's)."""
         arm = self.arm_names[b]
         self.get_logger().error(f'{arm}: trajectory rejected: {reason}')
         self.pub_reject.publish(String(data=f'{arm}: {reason}'))
-        self._loop.send('hold', b)
+        if hold:
+            self._loop.send('hold', b)
 
-    def _on_trajectory(self, b: int, msg: JointTrajectory) -> None:
+    def _on_trajectory(self, b: int, msg: JointTrajectory, expected_names=tuple(kin.JOINT_NAMES)) -> None:
         try:
             checked_command(msg, self.limits, 'joint_trajectory')
             names, times, pos, vel, acc = trajectory_fields(msg)
             q_now = self.measured(b)
-            traj = validate_trajectory(names, times, pos, vel, acc, q_now, start_tolerance=self.start_tolerance)
+            traj = validate_trajectory(
+                names, times, pos, vel, acc, q_now, expected_names=expected_names, start_tolerance=self.start_tolerance
+            )
             self._track(b, traj, q_now)
             self.get_logger().info(f'{self.arm_names[b]}: tracking {len(times)} points over {traj.times[-1]:.3g} s')
         except (TrajectoryRejected, RequestRefused) as exc:
             self._reject(b, str(exc))
         except Exception as exc:
             self._reject(b, f'{type(exc).__name__}: {exc}')
+
+    # --- what every driver does (the emulations of driver_emulation.py use these too) ----------
+
+    def move_to(self, b: int, target: np.ndarray) -> float:
+        """A min-jerk move of arm b to ``target`` at home_speed_fraction; its duration (s)."""
+        q_now = self.measured(b)
+        move = min_jerk_move(q_now, target, self.home_speed)
+        self._track(b, move, q_now)
+        return float(move.times[-1])
+
+    def hold(self, b: int) -> None:
+        self._loop.send('hold', b)
+
+    def free(self, b: int) -> str:
+        """Free drive (Barrett idle); what it is, for a reply."""
+        self._loop.send('free', b)
+        return 'free drive (gravity compensated)' if self._gravity_comp[b] else 'free drive'
+
+    def set_gravity_comp(self, b: int, on: bool) -> None:
+        self._gravity_comp[b] = bool(on)
+        self._loop.send('gravity_comp', b, bool(on))
+
+    def stream(self, b: int, target: np.ndarray, rate_limits: np.ndarray | None) -> None:
+        """A streamed set-point of the emulated driver (rate limits in rad/s)."""
+        spec = self.driver
+        ticks = None if spec.command_timeout is None else max(1, int(round(spec.command_timeout / self.dt)))
+        per_tick = None if rate_limits is None else np.asarray(rate_limits, float) * self.dt
+        self._loop.send('stream', b, np.asarray(target, float), per_tick, ticks, spec.first_command_executed)
+
+    def moving(self, b: int) -> bool:
+        return bool(self._loop.moving()[b])
 
     def _on_hand_path(self, b: int, msg: Path) -> None:
         try:
@@ -349,11 +422,19 @@ class SimBridgeNode(Node):
 
     def _go_home(self, b: int, response):
         try:
-            q_now = self.measured(b)
-            move = min_jerk_move(q_now, default_start(), self.home_speed)
-            self._track(b, move, q_now)
+            response.message = f'moving home in {self.move_to(b, default_start()):.2f} s'
             response.success = True
-            response.message = f'moving home in {move.times[-1]:.2f} s'
+        except Exception as exc:
+            response.success, response.message = False, f'{type(exc).__name__}: {exc}'
+        return response
+
+    def _joint_move(self, b: int, request, response):
+        try:
+            target = checked_joint_positions(request.positions)
+            response.duration = self.move_to(b, target)
+            response.success, response.message = True, f'moving in {response.duration:.2f} s'
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
         except Exception as exc:
             response.success, response.message = False, f'{type(exc).__name__}: {exc}'
         return response
@@ -361,11 +442,10 @@ class SimBridgeNode(Node):
     def _hold(self, b: int, request, response):
         try:
             if request.data:
-                self._loop.send('hold', b)
+                self.hold(b)
                 response.message = 'holding the measured joint positions'
             else:
-                self._loop.send('free', b)
-                response.message = 'free drive (gravity compensated)' if self._gravity_comp[b] else 'free drive'
+                response.message = self.free(b)
             response.success = True
         except Exception as exc:
             response.success, response.message = False, f'{type(exc).__name__}: {exc}'
@@ -373,8 +453,7 @@ class SimBridgeNode(Node):
 
     def _gravity_comp_srv(self, b: int, request, response):
         try:
-            self._gravity_comp[b] = bool(request.data)
-            self._loop.send('gravity_comp', b, bool(request.data))
+            self.set_gravity_comp(b, request.data)
             response.success = True
             response.message = f'gravity compensation {"on" if request.data else "off"}'
         except Exception as exc:

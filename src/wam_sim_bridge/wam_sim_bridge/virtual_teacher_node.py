@@ -10,7 +10,9 @@ Sequence (each wait bounded, failure = error log and exit code 1):
     ``settle_time`` at its end point. The bridge's physics pulls each flange toward the path at
     every tick's sim time with a hand's spring-damper, so the demonstration is a function of
     sim time alone, however busy the machine;
- 4. at the path's first tick the bridge puts the arms in free drive: the hands hold them;
+ 4. at the path's first tick the bridge puts the arms in free drive: the hands hold them (with
+    release_by_service, ``hold_joint_pos`` false puts them in free drive before, through the
+    driver's own service as on real arms);
  5. when sim time has passed the path: ``hold_joint_pos`` true when hold_at_end (default), log
     the flange-to-path error and exit 0.
 """
@@ -41,11 +43,12 @@ from wam_cell_description.motion import min_jerk_move
 from wam_cell_description.ros.conversions import joint_state_arrays, path_msg, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import declare, declare_cell
+from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.trajectory_validation import measured_start
 
 from .core.controller import interpolate
 from .core.teacher import MirrorPath, start_configurations
-from .sim_bridge_node import PATH_QOS, STATE_QOS
+from .sim_bridge_node import PATH_QOS
 
 ARRIVED = 2e-3  # rad and rad/s: the arms are at the path start, at rest
 
@@ -107,6 +110,14 @@ class VirtualTeacherNode(Node):
             p('settle_time', 0.5, 'keep pulling toward the path end this long after it (s)', low=0.0, high=60.0)
         )
         self.hold_at_end = bool(p('hold_at_end', True, 'hold the measured pose (hold_joint_pos true) at the end'))
+        self.release_by_service = bool(
+            p(
+                'release_by_service',
+                False,
+                'put the arms in free drive by hold_joint_pos false before guiding (as on real arms); '
+                'false: the bridge releases them at the path start',
+            )
+        )
         self.timeout = float(
             p('timeout', 60.0, 'longest wait for joint_states and /clock, and for each step (s)', low=0.1, high=3600.0)
         )
@@ -129,7 +140,9 @@ class VirtualTeacherNode(Node):
                 callback_group=cbg,
             )
             self.pub_path.append(self.create_publisher(Path, f'{ns}/{driver.TEACHER_PATH}', PATH_QOS))
-            self.pub_traj.append(self.create_publisher(JointTrajectory, f'{ns}/{driver.JOINT_TRAJECTORY}', STATE_QOS))
+            self.pub_traj.append(
+                self.create_publisher(JointTrajectory, f'{ns}/{driver.JOINT_TRAJECTORY}', command_qos())
+            )
             self.hold_clients.append(self.create_client(SetBool, f'{ns}/{driver.HOLD_JOINT_POS}', callback_group=cbg))
         self.exit_code: int | None = None
         self._stop = threading.Event()
@@ -219,6 +232,8 @@ class VirtualTeacherNode(Node):
             self._move_to(q_start)
             # On the path's own sample grid (a multiple of the control period): two demonstrations
             # then put the same targets on the same ticks from their start.
+            if self.release_by_service:
+                self._set_hold(False)
             t0 = math.ceil((self._sim_now() + self.lead) * self.path_rate) / self.path_rate
             end = t0 + self.path.duration + self.settle
             # The hands take hold of the flanges at the path start; the bridge lets the arms go

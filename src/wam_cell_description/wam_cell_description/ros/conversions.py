@@ -6,6 +6,7 @@ built or unpacked here; times go through rclpy's Time and Duration.
 
 from __future__ import annotations
 
+import importlib
 from typing import Sequence
 
 import numpy as np
@@ -17,6 +18,18 @@ from rclpy.duration import Duration
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+
+def interface_class(type_name: str) -> type:
+    """The Python class of an interface named ``package/msg|srv|action/Name``."""
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def streamed_values(msg) -> tuple[list[float], list[float]]:
+    """Set-point and rate limits of a WAM driver's real-time joint position command (either driver's type)."""
+    values = msg.joint_states if hasattr(msg, 'joint_states') else msg.joints
+    return list(values), list(msg.rate_limits)
 
 
 def duration_msg(seconds: float) -> DurationMsg:
@@ -123,6 +136,24 @@ def joint_state_arrays(msg: JointState, joint_names: Sequence[str]) -> tuple[np.
     q = np.asarray(msg.position, dtype=float)[order]
     qd = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == len(names) else None
     return q, qd
+
+
+def renamed_joint_state(msg: JointState, source_names: Sequence[str], names: Sequence[str]) -> JointState:
+    """The joints ``source_names`` of a JointState, in that order and renamed ``names`` (stamp and frame kept).
+
+    ValueError when the message lacks one of them or its arrays do not match its names.
+    """
+    given = list(msg.name)
+    if len(msg.position) != len(given):
+        raise ValueError(f'{len(given)} joint names but {len(msg.position)} positions')
+    order = [given.index(n) for n in source_names]
+    out = JointState(header=msg.header, name=list(names))
+    out.position = [msg.position[i] for i in order]
+    if len(msg.velocity) == len(given):
+        out.velocity = [msg.velocity[i] for i in order]
+    if len(msg.effort) == len(given):
+        out.effort = [msg.effort[i] for i in order]
+    return out
 
 
 def fill_joint_state(

@@ -15,9 +15,11 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from trajectory_msgs.msg import JointTrajectory
 
 from ..kinematics import Cell
 from ..request_limits import at_most
+from .conversions import trajectory_duration
 
 
 def declare(
@@ -121,3 +123,22 @@ class RequestLimits:
     def check(self, name: str, value: int | float, what: str) -> None:
         """Raise RequestRefused if ``value`` is over the limit ``name``."""
         at_most(what, value, self._values[name], name)
+
+
+# The limits of a joint trajectory command, for every node that takes one (sim bridge, driver adapter).
+COMMAND_LIMITS = {
+    'max_trajectory_points': (30_000, 'points of one arm trajectory (joint_trajectory or a rollout)'),
+    'max_rollout_seconds': (120, 'duration of one rollout or joint_trajectory command (s)'),
+    'max_joint_names': (64, 'joint names of one trajectory'),
+}
+
+
+def checked_command(msg: JointTrajectory, limits: RequestLimits, what: str) -> float:
+    """Sizes and duration of a trajectory message (COMMAND_LIMITS), before any conversion; its duration (s)."""
+    limits.check('max_trajectory_points', len(msg.points), f'{what} points')
+    limits.check('max_joint_names', len(msg.joint_names), f'{what} joint names')
+    duration = trajectory_duration(msg)
+    if not math.isfinite(duration) or duration < 0.0:
+        raise ValueError(f'{what}: the last time_from_start is {duration}')
+    limits.check('max_rollout_seconds', duration, f'{what} duration (s)')
+    return duration

@@ -109,6 +109,25 @@ class LearnerNode(Node):
                 ),
             )
         )
+        self.joint_move_services = dict(
+            zip(
+                ARMS,
+                declare_string_list(
+                    self,
+                    'joint_move_services',
+                    None,
+                    "robot backend: MoveToJoints service per arm (left, right) for the move to each rollout's "
+                    "start (the driver adapter's /<arm>/wam/joint_move); empty: a slow trajectory instead",
+                ),
+            )
+        )
+        self.start_move_timeout = p(
+            'start_move_timeout',
+            60.0,
+            "robot backend: longest wait (s) for the joint move to a rollout's start",
+            low=1.0,
+            high=3600.0,
+        )
         self.joint_names = {
             arm: declare_string_list(
                 self,
@@ -363,6 +382,8 @@ class LearnerNode(Node):
                 self.state_timeout,
                 self.start_tolerance,
                 self.screen,
+                self.joint_move_services,
+                self.start_move_timeout,
             )
         return KinematicBackend()
 

@@ -34,6 +34,7 @@ from wam_cell_description.kinematics import ARMS, VELOCITY_LIMITS
 from wam_cell_description.ros.conversions import joint_state_arrays, trajectory_duration, trajectory_msg
 from wam_cell_description.ros.node_main import run_node
 from wam_cell_description.ros.parameters import declare, declare_cell, declare_string_list
+from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN, measured_start, slowest, time_scale_needed
 from wam_dmp_node.core.files.demo_sources import common_origin, joint_state_samples
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
@@ -200,8 +201,13 @@ class ReplayNode(Node):
     def _wait_clock(self, seconds: float) -> bool:
         """Wait ``seconds`` on the node's clock (sim time under use_sim_time), bounded in wall time."""
         clock = self.get_clock()
-        end = clock.now().nanoseconds + int(seconds * 1e9)
         wall_bound = time.monotonic() + 10.0 * seconds + 5.0
+        # Under use_sim_time the clock reads 0 until the first /clock message: no time to count from.
+        while clock.now().nanoseconds == 0:
+            if self._stop.is_set() or time.monotonic() > wall_bound:
+                return False
+            time.sleep(0.01)
+        end = clock.now().nanoseconds + int(seconds * 1e9)
         while clock.now().nanoseconds < end:
             if self._stop.is_set() or time.monotonic() > wall_bound:
                 return False
@@ -286,7 +292,7 @@ class ReplayNode(Node):
             idx = subsample_indices(t, self.trajectory_dt * self.rate)
             self._demos[arm] = (t[idx] / self.rate, q[idx], qd[idx] * self.rate, names)
             self._command_publishers[arm] = self.create_publisher(
-                JointTrajectory, self._out(driver.topic(arm, driver.JOINT_TRAJECTORY)), 10
+                JointTrajectory, self._out(driver.topic(arm, driver.JOINT_TRAJECTORY)), command_qos()
             )
             self._measured[arm] = None
             self.create_subscription(JointState, topic, self._state_callback(arm, names), 10)
@@ -346,6 +352,8 @@ class ReplayNode(Node):
 
     def _play_trajectories(self) -> None:
         self._await_subscribers(list(self._command_publishers.values()))
+        if not self._wait_clock(0.0):  # the clock runs (sim time: /clock arrived) before anything is sent
+            return
         while not self._stop.is_set():
             deadline = time.monotonic() + self.wait_for_subscribers
             while (

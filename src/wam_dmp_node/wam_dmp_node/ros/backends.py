@@ -31,10 +31,11 @@ from wam_cell_description.ros.conversions import (
     trajectory_arrays,
     trajectory_duration,
 )
+from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
 from wam_dmp_node.core.learning.dmp import Rollouts
 from wam_learning_msgs.msg import BimanualTrajectory
-from wam_learning_msgs.srv import ExecuteRollouts
+from wam_learning_msgs.srv import ExecuteRollouts, MoveToJoints
 
 Trajectories = Mapping[str, Rollouts]
 DISCOVERY_TIMEOUT = 10.0  # s, for a new subscription to match the driver's publisher
@@ -212,8 +213,11 @@ class RobotBackend:
         state_timeout: float,
         start_tolerance: float,
         screen: CollisionScreen,
+        joint_move_services: Mapping[str, str] | None = None,
+        start_move_timeout: float = 60.0,
     ) -> None:
         self.node, self.dt, self.dry_run, self.screen = node, dt, dry_run, screen
+        self.start_move_timeout = start_move_timeout
         # The driver's names of each arm's joints, in Barrett order wam_j1..wam_j7.
         self.joint_names = {arm: list(joint_names[arm]) for arm in topics}
         self.start_speed_fraction, self.settle_time = start_speed_fraction, settle_time
@@ -236,10 +240,19 @@ class RobotBackend:
             for arm, names in topics.items()
         ]
         self._publishers = {
-            arm: node.create_publisher(JointTrajectory, names['joint_trajectory'], 10) for arm, names in topics.items()
+            arm: node.create_publisher(JointTrajectory, names['joint_trajectory'], command_qos())
+            for arm, names in topics.items()
+        }
+        # With the driver adapter, the move to a rollout's start goes through the driver's own joint move.
+        self._joint_move = {
+            arm: node.create_client(MoveToJoints, service, callback_group=group)
+            for arm, service in (joint_move_services or {}).items()
+            if arm in topics and service
         }
 
     def close(self) -> None:
+        for client in self._joint_move.values():
+            self.node.destroy_client(client)
         for subscription in self._subscriptions:
             self.node.destroy_subscription(subscription)
         for publisher in self._publishers.values():
@@ -294,8 +307,37 @@ class RobotBackend:
             start_tolerance=self.start_tolerance,
         )
 
+    def _joint_move_to_start(self, starts: Mapping[str, np.ndarray]) -> None:
+        """Each arm to its start pose through the driver's joint move; back when every arm is there."""
+        for arm, start in starts.items():
+            client = self._joint_move[arm]
+            if not client.wait_for_service(timeout_sec=DISCOVERY_TIMEOUT):
+                raise BackendError(f'{client.srv_name} is not available')
+            reply = _wait(
+                client.call_async(MoveToJoints.Request(positions=[float(x) for x in start])),
+                self.start_move_timeout,
+                client.service_is_ready,
+                client.srv_name,
+                self.node.context,
+            )
+            if not reply.success:
+                raise BackendError(f'the move of the {arm} arm to the start pose was refused: {reply.message}')
+        deadline = time.monotonic() + self.start_move_timeout
+        for arm, start in starts.items():
+            # Well inside the start tolerance, so the rollout's own start check cannot fail at its edge.
+            while (gap := float(np.max(np.abs(self.measured(arm) - start)))) > 0.5 * self.start_tolerance:
+                if time.monotonic() > deadline:
+                    raise BackendError(
+                        f'the {arm} arm did not reach the start pose in {self.start_move_timeout:g} s '
+                        f'(off by {gap:.3f} rad)'
+                    )
+                time.sleep(0.02)
+
     def _move_to_start(self, starts: Mapping[str, np.ndarray]) -> None:
         """A slow straight joint-space move from the measured pose to each arm's start pose."""
+        if self._joint_move:
+            self._joint_move_to_start(starts)
+            return
         moves, duration = {}, 0.0
         for arm, start in starts.items():
             current = measured_start(self.measured(arm))

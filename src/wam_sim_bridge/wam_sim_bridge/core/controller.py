@@ -142,7 +142,7 @@ class ArmController:
     Commands and :meth:`torque` come from the one physics loop (physics_process.py), between ticks.
     """
 
-    HOLD, TRACK, FREE = 'hold', 'track', 'free'
+    HOLD, TRACK, FREE, STREAM = 'hold', 'track', 'free', 'stream'
 
     def __init__(self, gravity: Callable[[np.ndarray], np.ndarray], q0: np.ndarray):
         self._gravity = gravity
@@ -150,6 +150,7 @@ class ArmController:
         self.mode = self.HOLD
         self._ref: Reference | None = None
         self._tick = 0
+        self._stream: _Stream | None = None
         self._set_hold(np.asarray(q0, float))
 
     def _set_hold(self, q: np.ndarray) -> None:
@@ -157,6 +158,7 @@ class ArmController:
         self._hold_ff = self._gravity(q) if self.gravity_comp else np.zeros(7)
         self.mode = self.HOLD
         self._ref = None
+        self._stream = None
 
     def hold(self, q_now: np.ndarray) -> None:
         """Hold the given (measured) pose, cancelling any trajectory."""
@@ -166,6 +168,7 @@ class ArmController:
         """Gravity-compensated free drive (Barrett ``idle()``)."""
         self.mode = self.FREE
         self._ref = None
+        self._stream = None
 
     def set_gravity_comp(self, on: bool) -> None:
         """Switch the gravity term; a running trajectory keeps the feed-forward it was planned with."""
@@ -176,12 +179,33 @@ class ArmController:
     def track(self, ref: Reference) -> None:
         """Start tracking a reference sampled on the control grid (:func:`build_reference`)."""
         self._ref, self._tick = ref, 0
+        self._stream = None
         self.mode = self.TRACK
+
+    def stream(
+        self, target: np.ndarray, rate_limits: np.ndarray | None, timeout_ticks: int | None, first_executed: bool
+    ) -> None:
+        """A streamed set-point (a WAM driver's real-time joint position command).
+
+        Outside streaming, the first command only starts it unless ``first_executed`` (the WAM
+        drivers discard it); the set-point then moves toward each target, at most ``rate_limits``
+        (rad per tick) when given. ``timeout_ticks`` without a command, the arm holds where it is.
+        """
+        target = np.asarray(target, float)
+        if self._stream is None:
+            start = self._hold_q if self.mode == self.HOLD else None
+            self._stream = _Stream(start, None, rate_limits, timeout_ticks, 0)
+            self._ref = None
+            self.mode = self.STREAM
+            if not first_executed:
+                return
+        self._stream.target, self._stream.rate_limits, self._stream.idle_ticks = target, rate_limits, 0
+        self._stream.timeout_ticks = timeout_ticks
 
     @property
     def move_is_done(self) -> bool:
-        """True unless a trajectory is being tracked."""
-        return self.mode != self.TRACK
+        """True unless a trajectory is being tracked or set-points streamed."""
+        return self.mode not in (self.TRACK, self.STREAM)
 
     def torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques for this tick; advances a tracked trajectory by one tick."""
@@ -191,9 +215,36 @@ class ArmController:
             self._tick += 1
             if self._tick >= len(ref):
                 self._set_hold(ref.q[-1])
+        elif self.mode == self.STREAM:
+            tau = self._stream_torque(q, qd)
         elif self.mode == self.HOLD:
             tau = self._hold_ff + feedback_torque(self._hold_q, np.zeros(7), q, qd)
         else:
             g = self._gravity(q) if self.gravity_comp else 0.0
             tau = g - FREE_DAMPING * qd
         return np.clip(tau, -EFFORT_LIMITS, EFFORT_LIMITS)
+
+    def _stream_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        s = self._stream
+        if s.set_point is None:
+            s.set_point = np.asarray(q, float).copy()
+        s.idle_ticks += 1
+        if s.timeout_ticks is not None and s.idle_ticks > s.timeout_ticks:
+            self._set_hold(np.asarray(q, float))  # the driver's command timeout: hold the measured pose
+            return self._hold_ff + feedback_torque(self._hold_q, np.zeros(7), q, qd)
+        if s.target is not None:
+            step = s.target - s.set_point
+            if s.rate_limits is not None:
+                step = np.clip(step, -s.rate_limits, s.rate_limits)
+            s.set_point = s.set_point + step
+        g = self._gravity(s.set_point) if self.gravity_comp else np.zeros(7)
+        return g + feedback_torque(s.set_point, np.zeros(7), q, qd)
+
+
+@dataclass
+class _Stream:
+    set_point: np.ndarray | None  # None: the measured pose at the next tick
+    target: np.ndarray | None
+    rate_limits: np.ndarray | None  # rad per tick
+    timeout_ticks: int | None
+    idle_ticks: int

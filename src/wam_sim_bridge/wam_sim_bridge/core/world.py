@@ -36,7 +36,7 @@ def wam_urdf_path() -> str:
 
 def default_start() -> np.ndarray:
     """Start-up pose: libbarrett's home clipped into the manual's joint limits (J4 3.13 -> 3.1)."""
-    return np.clip(kin.HOME, kin.JOINT_LOWER, kin.JOINT_UPPER)
+    return kin.HOME_IN_LIMITS.copy()
 
 
 class CellWorld:

@@ -1,0 +1,217 @@
+"""The sim bridge as one of the real WAM drivers (docs/drivers.md): its names, types, timeouts and replies.
+
+The two WAM drivers stream: each arm subscribes to the driver's real-time joint position command
+and serves its joint-move, home, gravity and hold services; the set-point follows the commands
+(rate-limited where the driver uses the rate limits), the first command after a pause only starts
+streaming, and after the driver's command timeout of sim time without a command the arm holds
+where it is. The ros2_control cell has a joint_trajectory_controller per arm (its
+``joint_trajectory`` topic; an empty trajectory stops and holds) and the controller manager's
+switch and list services; free drive is a deactivated controller.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from trajectory_msgs.msg import JointTrajectory
+
+from controller_manager_msgs.msg import ControllerState
+from wam_cell_description.driver_interface import DriverSpec
+from wam_cell_description.ros.conversions import interface_class, streamed_values
+from wam_cell_description.trajectory_validation import checked_joint_positions
+
+from .core.world import default_start
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+STRICT = 2  # controller_manager_msgs/srv/SwitchController strictness
+JTC_TYPE = 'joint_trajectory_controller/JointTrajectoryController'
+BLOCKING_WALL_FACTOR = 10.0  # a blocking move's reply waits at most this x its duration (+5 s) of wall time
+
+
+class DriverEmulation:
+    """One real driver's interface for every arm of the bridge."""
+
+    def __init__(self, bridge, spec: DriverSpec, namespaces, callback_group) -> None:
+        self.bridge, self.spec = bridge, spec
+        self.log = bridge.get_logger()
+        resolve = lambda arm, name: spec.resolve(arm, name, namespaces)  # noqa: E731
+        for b, arm in enumerate(bridge.arm_names):
+            group = MutuallyExclusiveCallbackGroup()  # an arm's commands in the order sent
+            if spec.controller is not None:
+                bridge.create_subscription(
+                    JointTrajectory,
+                    resolve(arm, spec.command),
+                    lambda m, b=b: self._on_controller_trajectory(b, m),
+                    COMMAND_QOS,
+                    callback_group=group,
+                )
+                continue
+            bridge.create_subscription(
+                interface_class(spec.command_type),
+                resolve(arm, spec.command),
+                lambda m, b=b: self._on_stream(b, m),
+                COMMAND_QOS,
+                callback_group=group,
+            )
+            for role, (name, type_name) in spec.services.items():
+                handler = getattr(self, f'_{role}')
+                bridge.create_service(
+                    interface_class(type_name),
+                    resolve(arm, name),
+                    lambda rq, rs, b=b, h=handler: self._answer(h, b, rq, rs),
+                    callback_group=callback_group,
+                )
+        if spec.controller is not None:
+            self.controllers = {spec.controller.format(arm=arm): b for b, arm in enumerate(bridge.arm_names)}
+            self.active = {name: True for name in self.controllers}
+            for role, (name, type_name) in spec.services.items():
+                handler = getattr(self, f'_{role}')
+                bridge.create_service(
+                    interface_class(type_name),
+                    name,
+                    lambda rq, rs, h=handler: self._answer(h, None, rq, rs),
+                    callback_group=callback_group,
+                )
+
+    def _answer(self, handler, b, request, response):
+        """No exception leaves a callback: a failure is logged and answered as the driver would (false)."""
+        try:
+            return handler(b, request, response)
+        except Exception as exc:  # noqa: BLE001
+            self.log.error(f'{handler.__name__.strip("_")}: {type(exc).__name__}: {exc}')
+            for field in ('success', 'response', 'ok'):
+                if hasattr(response, field):
+                    setattr(response, field, False)
+            return response
+
+    def _arm(self, b: int) -> str:
+        return self.bridge.arm_names[b]
+
+    # --- the WAM drivers -------------------------------------------------------------------
+
+    def _on_stream(self, b: int, msg) -> None:
+        try:
+            values, rates = streamed_values(msg)
+            target = checked_joint_positions(values)
+            rate_limits = None
+            if self.spec.uses_rate_limits and len(rates) == 7:
+                rate_limits = np.asarray(rates, float)
+                if not np.all(np.isfinite(rate_limits) & (rate_limits > 0)):
+                    raise ValueError('rate limits must be finite and positive')
+            self.bridge.stream(b, target, rate_limits)
+        except Exception as exc:  # noqa: BLE001
+            self.bridge._reject(b, f'{self.spec.command}: {exc}')
+
+    def _wait_move(self, b: int, duration: float) -> None:
+        """Block the reply until the move has ended, as libbarrett's blocking moveTo does."""
+        deadline = time.monotonic() + BLOCKING_WALL_FACTOR * duration + 5.0
+        while self.bridge.moving(b) and time.monotonic() < deadline:
+            time.sleep(0.01)
+
+    def _joint_move(self, b: int, request, response):
+        values = request.joint_state.position if hasattr(request, 'joint_state') else request.joints
+        try:
+            target = checked_joint_positions(values)
+        except ValueError as exc:
+            self.log.error(f'{self._arm(b)}: joint move refused: {exc}')
+            if hasattr(response, 'response'):
+                response.response = False
+            return response
+        duration = self.bridge.move_to(b, target)
+        self.log.info(f'{self._arm(b)}: moving to the commanded joint positions in {duration:.2f} s')
+        if self.spec.joint_move_blocks:
+            self._wait_move(b, duration)
+        if hasattr(response, 'response'):
+            response.response = True
+        return response
+
+    def _go_home(self, b: int, request, response):
+        duration = self.bridge.move_to(b, default_start())
+        if self.spec.joint_move_blocks:
+            self._wait_move(b, duration)
+        if hasattr(response, 'success'):
+            response.success = True
+        return response
+
+    def _gravity_comp(self, b: int, request, response):
+        on = request.data if hasattr(request, 'data') else request.gravity
+        self.bridge.set_gravity_comp(b, bool(on))
+        if hasattr(response, 'success'):
+            response.success = True
+        return response
+
+    def _hold(self, b: int, request, response):
+        on = request.data if hasattr(request, 'data') else request.hold
+        if on:
+            self.bridge.hold(b)
+        else:
+            self.bridge.free(b)
+        if hasattr(response, 'success'):
+            response.success = True
+        return response
+
+    def _idle(self, b: int, request, response):
+        self.bridge.free(b)
+        response.success = True
+        return response
+
+    def _velocity_limit(self, b: int, request, response):
+        limit = float(request.velocity_limit)
+        if math.isfinite(limit) and limit > 0:
+            self.log.info(f'{self._arm(b)}: safety velocity limit {limit:g} m/s (not simulated)')
+        else:
+            self.log.error(f'{self._arm(b)}: velocity limit {limit} refused')
+        return response
+
+    # --- the ros2_control cell -------------------------------------------------------------
+
+    def _on_controller_trajectory(self, b: int, msg: JointTrajectory) -> None:
+        arm = self._arm(b)
+        name = self.spec.controller.format(arm=arm)
+        if not self.active[name]:
+            # An inactive controller does not take the arm: it stays in free drive.
+            self.bridge._reject(b, f'{name} is not active: trajectory dropped', hold=False)
+            return
+        if len(msg.points) == 0:
+            self.bridge.hold(b)  # an empty trajectory stops the controller's motion
+            self.log.info(f'{name}: empty trajectory, holding')
+            return
+        self.bridge._on_trajectory(b, msg, expected_names=self.spec.arm_joint_names(arm))
+
+    def _switch_controller(self, b, request, response):
+        activate = list(request.activate_controllers) + list(request.start_controllers)
+        deactivate = list(request.deactivate_controllers) + list(request.stop_controllers)
+        unknown = [n for n in activate + deactivate if n not in self.controllers]
+        if unknown and request.strictness == STRICT:
+            self.log.error(f'switch_controller: unknown controllers {unknown}')
+            response.ok = False
+            return response
+        for name in deactivate:
+            if name in self.controllers and self.active[name]:
+                self.active[name] = False
+                self.bridge.free(self.controllers[name])
+        for name in activate:
+            if name in self.controllers and not self.active[name]:
+                self.active[name] = True
+                self.bridge.hold(self.controllers[name])
+        response.ok = True
+        return response
+
+    def _list_controllers(self, b, request, response):
+        for name, index in self.controllers.items():
+            joints = self.spec.arm_joint_names(self._arm(index))
+            response.controller.append(
+                ControllerState(
+                    name=name,
+                    state='active' if self.active[name] else 'inactive',
+                    type=JTC_TYPE,
+                    claimed_interfaces=[f'{j}/position' for j in joints] if self.active[name] else [],
+                    required_command_interfaces=[f'{j}/position' for j in joints],
+                    required_state_interfaces=[f'{j}/{k}' for j in joints for k in ('position', 'velocity')],
+                )
+            )
+        return response

@@ -1,0 +1,290 @@
+"""Each real driver's profile end to end, against the sim bridge serving that driver's interface.
+
+For Barrett's wam_node, WAM-ROS2 and the geodude ros2_control cell: the bridge's interface is the
+driver's (names and types from the upstream facts, its rate); `cell <profile>` runs the driver
+adapter, dmp, learner and recorder on it; a kinesthetic demonstration is recorded in free drive
+(released through the driver's own service), a robot-backend episode of two updates runs through
+the adapter and the driver's command stream, and the demonstration is replayed onto the arms.
+Then the adapter's safety stops: a cancel (empty trajectory), a SIGKILLed commanding node and
+silent joint_states (the physics process stopped) each stop a motion, and the driver holds.
+"""
+
+import os
+import re
+import signal
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from driver_facts import served_by
+from ros_harness import wait_until
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from wam_cell_description.driver_interface import DEFAULT_DRIVER_NAMESPACES, driver_spec
+from wam_cell_description.kinematics import HOME_IN_LIMITS, JOINT_NAMES
+from wam_cell_description.motion import sampled_min_jerk_move
+from wam_cell_description.ros.conversions import interface_class, sampled_trajectory_msg
+from wam_cell_description.ros.qos import command_qos
+from wam_dmp_node.core.files.demo_sources import load_joint_state_demo
+from wam_dmp_node.core.files.mcap_reader import read_messages
+from wam_sim_bridge.core.teacher import MirrorPath, start_configurations
+
+HERE = Path(__file__).resolve().parent
+ARMS = ('left', 'right')
+DRIVERS = ('barrett_wam_node', 'wam_ros2', 'geodude_ros2_control')
+TEACHING = (2.0, 0.2)  # s: the teacher's guided motion and its settling at the end
+GUIDING = re.compile(r'guiding both hands for [0-9.]+ s from sim time ([0-9.]+) s')
+TEACHER_IK_SEED = np.array([1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0])  # the virtual teacher's default ik_seed
+GRAPH_NOISE = ('/rosout', '/parameter_events', '/clock', '/sim_bridge/', '/wam/teacher_', '/left/wam/', '/right/wam/')
+
+
+def _graph(node, names: tuple[str, ...]) -> dict:
+    """Map section -> {name: type} of the given nodes, without the cell's own and ROS's own names."""
+    out = {'publishes': {}, 'subscribes': {}, 'services': {}}
+    for name in names:
+        for section, query in (
+            ('publishes', node.get_publisher_names_and_types_by_node),
+            ('subscribes', node.get_subscriber_names_and_types_by_node),
+            ('services', node.get_service_names_and_types_by_node),
+        ):
+            try:
+                found = query(name, '/')
+            except Exception:  # noqa: BLE001 - not discovered yet
+                found = []
+            for topic, types in found:
+                if any(noise in topic for noise in GRAPH_NOISE) or topic.startswith(f'/{name}/'):
+                    continue
+                out[section][topic] = types[0]
+    return out
+
+
+class _Arms:
+    """The arms' relayed joint_states (/<arm>/wam/joint_states, served by the adapter)."""
+
+    def __init__(self, node) -> None:
+        self.latest: dict = {}
+        for arm in ARMS:
+            node.create_subscription(
+                JointState,
+                f'/{arm}/wam/joint_states',
+                lambda m, arm=arm: self.latest.__setitem__(arm, np.array(m.position)),
+                10,
+            )
+
+    def gap(self, arm: str, q: np.ndarray) -> float:
+        return float(np.max(np.abs(self.latest[arm] - q)))
+
+
+@pytest.mark.parametrize('interface', DRIVERS)
+def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_client, processes, tmp_path, interface):
+    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    spec = driver_spec(interface)
+    arms = _Arms(ros_node)
+    # The driver side, seen by the test: its joint_states and command stream.
+    driver_stamps, commands = [], []
+    state_topic = spec.resolve('left', spec.joint_states, DEFAULT_DRIVER_NAMESPACES)
+    ros_node.create_subscription(
+        JointState, state_topic, lambda m: driver_stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 100
+    )
+    ros_node.create_subscription(
+        interface_class(spec.command_type),
+        spec.resolve('left', spec.command, DEFAULT_DRIVER_NAMESPACES),
+        commands.append,
+        100,
+    )
+    # One worker-free bridge (its only child process is the physics loop, stopped below), its arms
+    # where the teacher's hands take them and its moves at full speed: a short test.
+    initial = start_configurations(MirrorPath(), TEACHER_IK_SEED).ravel()
+    bridge = processes.start(
+        'wam_sim_bridge',
+        'sim_bridge',
+        ros_args=(
+            *('-p', f'driver_interface:={interface}', '-p', 'rollout_worker_process:=false'),
+            *('-p', f'initial_positions:={initial.tolist()}', '-p', 'home_speed_fraction:=1.0'),
+        ),
+    )
+    sim = ('use_sim_time=true',)
+    sets = [f'{node}.{s}' for node in ('driver_adapter', 'learner', 'recorder') for s in sim]
+    sets += [
+        f'learner.output_dir={tmp_path / "episodes"}',
+        f'recorder.output_dir={tmp_path}',
+        'driver_adapter.move_speed_fraction=1.0',
+        'learner.settle_time=0.1',
+    ]
+    cell = processes.start('wam_bringup', 'cell', interface, *[a for s in sets for a in ('--set', s)])
+    logs = lambda: processes.log(bridge)[-3000:] + processes.log(cell)[-6000:]  # noqa: E731
+    client = cell_client(('record', 'stop', 'learn'))
+    assert wait_until(lambda: len(arms.latest) == 2, 60.0, spin), logs()
+    assert client.wait_answering(client.clients, 60.0), logs()
+
+    # The bridge serves the driver's names and types, at its rate.
+    expected = served_by(interface)
+    assert wait_until(lambda: _graph(ros_node, ('sim_bridge', 'sim_bridge_physics')) == expected, 20.0, spin), (
+        _graph(ros_node, ('sim_bridge', 'sim_bridge_physics')),
+        expected,
+    )
+    assert wait_until(lambda: len(driver_stamps) > 50, 10.0, spin)
+    assert np.median(np.diff(driver_stamps[-50:])) == pytest.approx(1.0 / spec.rate_hz, abs=1e-6)
+
+    # Kinesthetic teaching in free drive, released by the driver's service, recorded through the adapter.
+    demo = tmp_path / 'teach.mcap'
+    teacher = processes.start(
+        'wam_sim_bridge',
+        'virtual_teacher',
+        ros_args=(
+            *('-p', f'duration:={TEACHING[0]}', '-p', f'settle_time:={TEACHING[1]}'),
+            *('-p', 'prepare_speed_fraction:=0.6'),
+            *('-p', 'lead_time:=1.0', '-p', 'release_by_service:=true'),
+        ),
+    )
+    # The teacher reports when its hands take the arms (sim time); record from just before that
+    # (the driver's stamps) to the path's end.
+    guiding = lambda: GUIDING.search(processes.log(teacher))  # noqa: E731
+    assert wait_until(guiding, 120.0, spin), processes.log(teacher) + logs()
+    first_pull = float(guiding().group(1))
+    path_end = first_pull + TEACHING[0] + TEACHING[1]
+    assert wait_until(lambda: driver_stamps[-1] >= first_pull - 0.3, 60.0, spin)
+    started = client.call('record', path=str(demo))
+    assert started.success, started.message
+    # A little after, for the messages on their way to the recorder through the adapter.
+    assert wait_until(lambda: driver_stamps[-1] >= path_end + 0.3, 60.0, spin)
+    assert client.call('stop').success
+    assert wait_until(lambda: teacher.poll() is not None, 120.0, spin), processes.log(teacher)
+    assert teacher.returncode == 0, processes.log(teacher) + logs()
+    stamps = [m.message.header.stamp for m in read_messages(demo, topics=['/left/wam/joint_states'])]
+    recorded = [s.sec + 1e-9 * s.nanosec for s in (stamps[0], stamps[-1])]
+    # The recorder takes a moment to start: the demonstration may lack the pull's first instants.
+    assert recorded[0] <= first_pull + 0.3 and recorded[1] >= path_end - 0.05, (recorded, first_pull, path_end)
+    assert 'free drive' in processes.log(cell), logs()
+
+    # A robot-backend episode through the adapter and the driver's command interface.
+    streamed = len(commands)
+    response = client.call(
+        'learn',
+        task='midpoint_via_points',
+        demo_file=str(demo),
+        backend='robot',
+        num_updates=2,
+        rollouts_per_update=2,
+        seed=3,
+    )
+    assert response.accepted, response.message
+    result = client.wait_result(response.episode_id, 240.0)
+    assert result.state == 'succeeded', f'{result.message}\n{logs()}'
+    assert result.updates_done == 2 and np.all(np.isfinite(result.mean_rewards))
+    # Streamed set-points (the WAM drivers) or whole trajectories (a controller): one per tick or per move.
+    assert len(commands) - streamed > (500 if spec.controller is None else 4), len(commands) - streamed
+
+    # Replay the demonstration onto the arms from where the episode left them: through its start to its end.
+    demos = {arm: load_joint_state_demo(demo, f'/{arm}/wam/joint_states')[1] for arm in ARMS}
+    assert all(arms.gap(a, demos[a][-1]) < 0.3 and arms.gap(a, demos[a][0]) > 0.1 for a in ARMS)
+    passed_start, closest = set(), {a: np.inf for a in ARMS}
+    replay = processes.start(
+        'wam_dmp_node',
+        'replay',
+        ros_args=(
+            *('-p', f'file:={demo}', '-p', 'mode:=trajectory', '-p', 'use_sim_time:=true'),
+            *('-p', 'start_move_duration:=1.0'),
+        ),
+    )
+
+    def replayed() -> bool:
+        # Within the start tolerance: a streamed set-point is followed with a lag.
+        passed_start.update(a for a in ARMS if arms.gap(a, demos[a][0]) < 0.05)
+        closest.update({a: min(closest[a], arms.gap(a, demos[a][0])) for a in ARMS})
+        return replay.poll() is not None
+
+    assert wait_until(replayed, 120.0, spin), processes.log(replay)
+    assert replay.returncode == 0, processes.log(replay) + logs()
+    assert passed_start == set(ARMS), f'closest to the start {closest}\n{processes.log(replay)}\n{logs()}'
+    assert all(arms.gap(a, demos[a][-1]) < 0.02 for a in ARMS), (
+        f'{ {a: arms.gap(a, demos[a][-1]) for a in ARMS} }\n{processes.log(replay)}\n{logs()}'
+    )
+
+    # Home through the driver's own service: the arms head there (the safety stops below interrupt it).
+    away = {a: arms.gap(a, HOME_IN_LIMITS) for a in ARMS}
+    for arm in ARMS:
+        home = ros_node.create_client(Trigger, f'/{arm}/wam/go_home')
+        assert wait_until(home.service_is_ready, 10.0, spin)
+        future = home.call_async(Trigger.Request())
+        assert wait_until(future.done, 60.0, spin) and future.result().success, future.result()
+    assert wait_until(lambda: all(arms.gap(a, HOME_IN_LIMITS) < away[a] - 0.05 for a in ARMS), 20.0, spin), logs()
+    _safety_stops(ros_node, processes, bridge, cell, arms, spin, logs)
+    assert processes.stop(cell) == 0, logs()
+    assert processes.stop(bridge) == 0, logs()
+
+
+def _spin_for(seconds: float, spin) -> None:
+    wait_until(lambda: False, seconds, spin)
+
+
+def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs) -> None:
+    """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal."""
+    assert wait_until(stopped, 10.0, spin), logs()
+    _spin_for(1.0, spin)  # the driver's own command timeout (0.5 s at most) then holds
+    before = arms.latest['left'].copy()
+    _spin_for(1.0, spin)
+    moved = float(np.max(np.abs(arms.latest['left'] - before)))
+    progress = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
+    assert moved < 2e-3 and progress < 0.6, f'moved {moved} rad in 1 s, {progress:.0%} of the way\n{logs()}'
+
+
+def _safety_stops(ros_node, processes, bridge, cell, arms, spin, logs) -> None:
+    """Cancel, a dead commanding node, silent joint_states: each stops the motion and the driver holds."""
+
+    def stopped_by(reason: str):
+        seen = processes.log(cell).count(reason)
+        return lambda: processes.log(cell).count(reason) > seen
+
+    publisher = ros_node.create_publisher(JointTrajectory, '/left/wam/joint_trajectory', command_qos())
+    assert wait_until(lambda: publisher.get_subscription_count() > 0, 10.0, spin)
+
+    def move(duration: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
+        """A slow move of joint 1, sent until the arm moves (a first command can be lost to discovery)."""
+        start = arms.latest['left'].copy()
+        goal = start.copy()
+        goal[0] += 0.6
+        q, qd = sampled_min_jerk_move(start, goal, duration, 0.01)
+        for _ in range(10):
+            publisher.publish(sampled_trajectory_msg(JOINT_NAMES, duration / (len(q) - 1), q, qd))
+            if wait_until(lambda: arms.gap('left', start) > 2e-3, 1.0, spin):
+                break
+        assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
+        return start, goal
+
+    # Cancel: an empty trajectory.
+    start, goal = move()
+    stopped = stopped_by('motion stopped: an empty trajectory')
+    publisher.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
+    _stopped_short(arms, spin, start, goal, stopped, logs)
+
+    # The commanding node dies (SIGKILL) mid-motion: its liveliness lease runs out.
+    start = arms.latest['left'].copy()
+    commander = processes.start_command(
+        [sys.executable, str(HERE / 'trajectory_commander.py'), 'left', '0', '-0.6', '6.0'], 'commander'
+    )
+    assert wait_until(lambda: 'sent' in processes.log(commander), 30.0, spin), processes.log(commander)
+    assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
+    stopped = stopped_by('lost its liveliness')
+    os.kill(commander.pid, signal.SIGKILL)
+    commander.wait(5)
+    goal = start.copy()
+    goal[0] -= 0.6
+    _stopped_short(arms, spin, start, goal, stopped, logs)
+
+    # joint_states go silent (the physics process stopped for 1.5 s): the adapter stops the motion.
+    children = Path(f'/proc/{bridge.pid}/task/{bridge.pid}/children').read_text().split()
+    # The spawned processes of a worker-free bridge: the physics loop and multiprocessing's resource tracker.
+    physics = [int(p) for p in children if b'spawn_main' in Path(f'/proc/{p}/cmdline').read_bytes()]
+    assert len(physics) == 1, children
+    start, goal = move()
+    stopped = stopped_by('joint_states silent')
+    os.kill(physics[0], signal.SIGSTOP)
+    try:
+        _spin_for(1.5, spin)
+    finally:
+        os.kill(physics[0], signal.SIGCONT)
+    _stopped_short(arms, spin, start, goal, stopped, logs)

@@ -1,0 +1,64 @@
+"""A node that commands one arm of the cell once and then stays alive until killed (tests of the adapter's watchdog).
+
+    trajectory_commander.py <arm> <joint> <offset rad> <duration s>
+
+It waits for the arm's joint_states and the adapter's subscription, publishes a min-jerk move of
+one joint from the measured pose with the cell's command QoS (its liveliness lease) until the arm
+moves, prints "sent" and spins until it is stopped.
+"""
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from wam_cell_description.driver_interface import JOINT_STATES, JOINT_TRAJECTORY, topic
+from wam_cell_description.kinematics import JOINT_NAMES
+from wam_cell_description.motion import sampled_min_jerk_move
+from wam_cell_description.ros.conversions import sampled_trajectory_msg
+from wam_cell_description.ros.qos import command_qos
+
+
+def main() -> int:
+    arm, joint, offset, duration = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+    rclpy.init()
+    node = rclpy.create_node('trajectory_commander')
+    latest = []
+    node.create_subscription(JointState, topic(arm, JOINT_STATES), lambda m: latest.append(np.array(m.position)), 10)
+    publisher = node.create_publisher(JointTrajectory, topic(arm, JOINT_TRAJECTORY), command_qos())
+    try:
+        deadline = time.monotonic() + 30.0
+        while (not latest or publisher.get_subscription_count() == 0) and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if not latest:
+            print('no joint_states', flush=True)
+            return 1
+        start = latest[-1]
+        goal = start.copy()
+        goal[joint] += offset
+        q, qd = sampled_min_jerk_move(start, goal, duration, 0.01)
+        # The adapter may match this writer a moment after this writer has matched it: a command sent
+        # in between is lost, so send again (the arm has not moved: still a valid start) until it moves.
+        for _ in range(10):
+            publisher.publish(sampled_trajectory_msg(JOINT_NAMES, duration / (len(q) - 1), q, qd))
+            deadline = time.monotonic() + 1.0
+            while np.max(np.abs(latest[-1] - start)) < 2e-3 and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            if np.max(np.abs(latest[-1] - start)) >= 2e-3:
+                break
+        print('sent', flush=True)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

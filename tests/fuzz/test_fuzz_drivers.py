@@ -1,0 +1,318 @@
+"""Property-based fuzzing of the drivers' side: the driver adapter, and the sim bridge as each driver.
+
+The adapter's joint move and commands, the bridge's streamed set-points, joint move and controller
+switch, for each of the three drivers.
+
+For each of the three drivers one bridge serves that driver's interface and one adapter serves the
+cell's over it. After every example: both processes alive, the request answered within its bound, a
+refused request moved nothing and an accepted one did what it should. Counts per interface go to the
+suite's summary.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+from conftest import examples
+from hypothesis import given
+from hypothesis import strategies as st
+from ros_harness import ProcessGroup
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import SetBool
+from trajectory_msgs.msg import JointTrajectory
+
+from wam_cell_description import driver_interface as driver
+from wam_cell_description.collision import DEFAULT_CLEARANCE, first_contact
+from wam_cell_description.kinematics import ARMS, HOME_IN_LIMITS, JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, Cell
+from wam_cell_description.motion import min_jerk_duration, sampled_min_jerk_move
+from wam_cell_description.ros.conversions import interface_class, joint_state_arrays, sampled_trajectory_msg
+from wam_cell_description.ros.qos import command_qos
+from wam_learning_msgs.srv import MoveToJoints
+
+ANSWER_BOUND = (
+    2.0  # s: every request is answered (served or refused) within this, a blocking move within its duration more
+)
+MOVED = 2e-3  # rad: an arm moved
+FLOATS = st.one_of(
+    st.sampled_from([0.0, -0.0, 0.05, -0.05, 0.2, 3.0, 1e3, 1e308, -1e308, math.nan, math.inf, -math.inf]),
+    st.floats(allow_nan=True, allow_infinity=True),
+)
+# A joint vector: near the arm's pose (valid), one joint replaced by a fuzzed value, or a fuzzed length.
+OFFSETS = st.lists(st.floats(-0.1, 0.1), min_size=7, max_size=7).map(np.array)
+
+
+@dataclass
+class DriverCell:
+    name: str
+    spec: driver.DriverSpec
+    node: object
+    spin: object
+    group: ProcessGroup
+    procs: dict
+    count: object
+    positions: dict = field(default_factory=dict)
+    stamps: dict = field(default_factory=dict)  # sim time of each arm's latest joint_states
+    rejections: list = field(default_factory=list)
+
+    def sim_wait(self, seconds: float) -> None:
+        """Wait ``seconds`` of sim time (the driver's stamps), bounded in wall time."""
+        end = self.stamps['left'] + seconds
+        assert self.wait_until(lambda: self.stamps['left'] >= end, 10.0 * seconds + 5.0), 'sim time stalled'
+
+    def wait_until(self, predicate, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.spin()
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        self.wait_until(lambda: False, seconds)
+
+    def at_rest(self) -> dict:
+        """Both arms' positions once they have settled (under 0.2 mrad in 0.1 s)."""
+        deadline = time.monotonic() + 15.0
+        while True:
+            before = {arm: self.positions[arm].copy() for arm in ARMS}
+            self.spin_for(0.1)
+            if all(np.max(np.abs(self.positions[arm] - before[arm])) < 2e-4 for arm in ARMS):
+                return before
+            assert time.monotonic() < deadline, 'an arm did not settle'
+
+    def moved(self, before: dict) -> float:
+        return max(float(np.max(np.abs(self.positions[arm] - before[arm]))) for arm in ARMS)
+
+    def alive(self) -> None:
+        for name, proc in self.procs.items():
+            assert proc.poll() is None, f'{name} died:\n{self.group.log(proc)[-3000:]}'
+
+    def call(self, client, request, bound: float = ANSWER_BOUND):
+        assert self.wait_until(client.service_is_ready, 10.0), client.srv_name
+        started = time.monotonic()
+        future = client.call_async(request)
+        if not self.wait_until(future.done, bound):
+            client.remove_pending_request(future)
+            pytest.fail(f'{client.srv_name}: no answer within {bound:g} s to {str(request)[:300]}')
+        return future.result(), time.monotonic() - started
+
+
+@pytest.fixture(scope='module', params=list(driver.DRIVERS))
+def driver_cell(request, tmp_path_factory, fuzz_counts):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    name = request.param
+    spec = driver.driver_spec(name)
+    group = ProcessGroup(tmp_path_factory.mktemp(f'fuzz_{name}'))
+    procs = {
+        'sim_bridge': group.start(
+            'wam_sim_bridge',
+            'sim_bridge',
+            ros_args=('-p', f'driver_interface:={name}', '-p', 'rollout_worker_process:=false'),
+        ),
+        'driver_adapter': group.start(
+            'wam_driver_adapter',
+            'driver_adapter',
+            ros_args=('-p', f'driver_interface:={name}', '-p', 'use_sim_time:=true', '-p', 'move_speed_fraction:=0.5'),
+        ),
+    }
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f'fuzz_{name}', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    cell = DriverCell(name, spec, node, lambda: executor.spin_once(timeout_sec=0.02), group, procs, fuzz_counts)
+    for arm in ARMS:
+
+        def on_state(msg, arm=arm):
+            cell.positions[arm] = joint_state_arrays(msg, JOINT_NAMES)[0]
+            cell.stamps[arm] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+        node.create_subscription(JointState, driver.topic(arm, driver.JOINT_STATES), on_state, 10)
+    for topic in ('/sim_bridge/rejections', '/driver_adapter/rejections'):
+        node.create_subscription(String, topic, lambda m: cell.rejections.append(m.data), 100)
+    cell.trajectories = {
+        arm: node.create_publisher(JointTrajectory, driver.topic(arm, driver.JOINT_TRAJECTORY), command_qos())
+        for arm in ARMS
+    }
+    cell.joint_move = {arm: node.create_client(MoveToJoints, driver.topic(arm, driver.JOINT_MOVE)) for arm in ARMS}
+    cell.hold = {arm: node.create_client(SetBool, driver.topic(arm, driver.HOLD_JOINT_POS)) for arm in ARMS}
+    namespaces = driver.DEFAULT_DRIVER_NAMESPACES
+    cell.driver_command = {
+        arm: node.create_publisher(interface_class(spec.command_type), spec.resolve(arm, spec.command, namespaces), 10)
+        for arm in ARMS
+    }
+    if spec.controller is not None:
+        service, type_name = spec.services['switch_controller']
+        cell.switch = node.create_client(interface_class(type_name), service)
+    try:
+        logs = lambda: '\n'.join(group.log(p)[-2000:] for p in procs.values())  # noqa: E731
+        assert cell.wait_until(lambda: len(cell.positions) == 2, 60.0), logs()
+        assert cell.wait_until(lambda: all(p.get_subscription_count() > 0 for p in cell.trajectories.values()), 30.0)
+        yield cell
+        cell.alive()
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        group.stop_all()
+
+
+def _fuzzed(base: np.ndarray, replace: int | None, value: float, length: int) -> list[float]:
+    """``base`` with joint ``replace`` set to ``value`` (None: unchanged), cut or padded to ``length``."""
+    q = list(base)
+    if replace is not None:
+        q[replace] = value
+    return (q + [0.0] * 9)[:length]
+
+
+def _clear(arm: str, before: dict, target: np.ndarray) -> bool:
+    """The straight joint move keeps the clearance from the table and the other (standing) arm."""
+    line = np.linspace(0.0, 1.0, 51)[:, None]
+    path = before[arm] + line * (np.clip(target, JOINT_LOWER, JOINT_UPPER) - before[arm])
+    other = next(a for a in ARMS if a != arm)
+    motions = {arm: path[None], other: np.broadcast_to(before[other], path.shape)[None]}
+    return first_contact(motions, Cell(), 0.02, DEFAULT_CLEARANCE)[0] is None
+
+
+def _valid(q: list[float]) -> bool:
+    from wam_cell_description.trajectory_validation import checked_joint_positions
+
+    try:
+        checked_joint_positions(q)
+    except ValueError:
+        return False
+    return True
+
+
+def _near_home(offsets: np.ndarray) -> np.ndarray:
+    """A pose near home, inside the joint limits (home rests on two of them)."""
+    return np.clip(HOME_IN_LIMITS + offsets, JOINT_LOWER, JOINT_UPPER)
+
+
+@examples(ci=3)
+@given(
+    arm=st.sampled_from(ARMS),
+    offsets=OFFSETS,
+    replace=st.one_of(st.none(), st.integers(0, 6)),
+    value=FLOATS,
+    length=st.sampled_from([7, 7, 7, 0, 6, 8]),
+)
+def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
+    """The cell's joint_move through each driver: a valid target is reached, anything else moves nothing."""
+    cell = driver_cell
+    before = cell.at_rest()
+    target = _fuzzed(_near_home(offsets), replace, value, length)
+    valid = _valid(target)
+    clear = valid and _clear(arm, before, np.asarray(target))
+    # Barrett's joint move answers when the move has ended (the bridge moves at half the limits).
+    duration = min_jerk_duration(before[arm], np.asarray(target), 0.5) if valid else 0.0
+    response, _ = cell.call(cell.joint_move[arm], MoveToJoints.Request(positions=target), ANSWER_BOUND + 3 * duration)
+    cell.count(f'{cell.name}: {arm}/wam/joint_move', response.success)
+    assert response.success == clear, response.message
+    valid = clear
+    if valid:
+        goal = np.clip(target, JOINT_LOWER, JOINT_UPPER)
+        assert cell.wait_until(lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01, 20.0), response.message
+    else:
+        assert response.message
+        cell.spin_for(0.3)
+        assert cell.moved(before) < MOVED
+    cell.alive()
+
+
+@examples(ci=3)
+@given(
+    arm=st.sampled_from(ARMS),
+    offsets=OFFSETS,
+    replace=st.one_of(st.none(), st.integers(0, 6)),
+    value=FLOATS,
+    length=st.sampled_from([7, 7, 0, 6, 14]),
+    rate=st.sampled_from([None, 0.0, -1.0, math.nan, math.inf, 0.5]),
+)
+def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate):
+    """The driver's own command, as a client of the driver would send it.
+
+    A WAM driver's lone set-point only starts streaming (moves nothing), a bad one is refused; a
+    controller's fuzzed trajectory is followed when valid and refused otherwise.
+    """
+    cell = driver_cell
+    before = cell.at_rest()
+    seen = len(cell.rejections)
+    q = _fuzzed(before[arm], replace, value, length)
+    spec = cell.spec
+    interface = f'{cell.name}: {spec.command.format(arm=arm)}'
+    if spec.controller is None:
+        command = cell.driver_command[arm].msg_type()
+        values = [float(x) for x in q]
+        if hasattr(command, 'joint_states'):
+            command.joint_states = values
+        else:
+            command.joints = [x if not math.isfinite(x) or abs(x) < 3e38 else math.copysign(3e38, x) for x in values]
+        if rate is not None:
+            command.rate_limits = [rate] * 7
+        cell.driver_command[arm].publish(command)
+        bad_rate = spec.uses_rate_limits and rate is not None and not (math.isfinite(rate) and rate > 0)
+        accepted = _valid(q) and not bad_rate
+        if not accepted:
+            assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{q} not refused'
+        # Past the driver's command timeout (sim time): the lone command started a stream that has ended,
+        # so the next example's command is a first one again.
+        cell.sim_wait(spec.command_timeout + 0.2)
+        assert len(cell.rejections) == seen + (not accepted), cell.rejections[seen:]
+        assert cell.moved(before) < MOVED  # the first command of a stream is discarded, a bad one refused
+        cell.count(interface, accepted)
+    else:
+        start = before[arm]
+        goal = np.asarray(_fuzzed(_near_home(offsets), replace, value, 7))
+        names = list(spec.arm_joint_names(arm))
+        if length != 7:
+            names = (names + names)[:length]
+        if _valid(list(goal)) and length == 7:
+            positions, velocities = sampled_min_jerk_move(start, goal, 0.8, 0.02)
+            msg = sampled_trajectory_msg(names, 0.8 / (len(positions) - 1), positions, velocities)
+        else:
+            msg = sampled_trajectory_msg(names, 0.5, np.array([list(start[: len(names)]), list(goal[: len(names)])]))
+        cell.driver_command[arm].publish(msg)
+        accepted = _valid(list(goal)) and length == 7
+        if accepted:
+            assert cell.wait_until(lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01, 10.0)
+            assert len(cell.rejections) == seen, cell.rejections[seen:]
+        else:
+            assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), 'not refused'
+            cell.spin_for(0.2)
+            assert cell.moved(before) < MOVED
+        cell.count(interface, accepted)
+    cell.alive()
+
+
+CONTROLLER_NAMES = ['left_arm_position_controller', 'right_arm_position_controller', 'bogus', '', 'x' * 300]
+
+
+@examples(ci=3)
+@given(
+    activate=st.lists(st.sampled_from(CONTROLLER_NAMES), max_size=3),
+    deactivate=st.lists(st.sampled_from(CONTROLLER_NAMES), max_size=3),
+    strictness=st.sampled_from([0, 1, 2, 2, -1, 2**31 - 1]),
+)
+def test_switch_controller(driver_cell, activate, deactivate, strictness):
+    """The ros2_control cell's controller switch: unknown names refused under STRICT, else switched."""
+    cell = driver_cell
+    if cell.spec.controller is None:
+        pytest.skip('the WAM drivers have no controller manager')
+    request = cell.switch.srv_type.Request(
+        activate_controllers=activate, deactivate_controllers=deactivate, strictness=strictness
+    )
+    response, _ = cell.call(cell.switch, request)
+    unknown = [n for n in activate + deactivate if n not in CONTROLLER_NAMES[:2]]
+    assert response.ok == (not unknown or strictness != 2)
+    cell.count(f'{cell.name}: /controller_manager/switch_controller', response.ok)
+    restore = cell.switch.srv_type.Request(activate_controllers=CONTROLLER_NAMES[:2], strictness=2)
+    assert cell.call(cell.switch, restore)[0].ok
+    cell.alive()
