@@ -316,3 +316,50 @@ def test_switch_controller(driver_cell, activate, deactivate, strictness):
     restore = cell.switch.srv_type.Request(activate_controllers=CONTROLLER_NAMES[:2], strictness=2)
     assert cell.call(cell.switch, restore)[0].ok
     cell.alive()
+
+
+ADAPTER_COMMANDS = ['valid', 'valid', 'stop', 'nan', 'fast', 'outside', 'names', 'far', 'forever', 'many']
+
+
+def _adapter_command(kind: str, q_now: np.ndarray, goal: np.ndarray) -> JointTrajectory:
+    """A joint_trajectory of ``kind`` for the cell's interface, from the measured pose ``q_now``."""
+    if kind == 'stop':
+        return JointTrajectory(joint_names=list(JOINT_NAMES))
+    start = q_now + 0.2 if kind == 'far' else q_now
+    end = q_now + 1.0 if kind == 'fast' else goal
+    positions, velocities = sampled_min_jerk_move(start, end, 0.8, 0.02)
+    msg = sampled_trajectory_msg(JOINT_NAMES, 0.8 / (len(positions) - 1), positions, velocities)
+    if kind == 'nan':
+        msg.points[3].positions[2] = math.nan
+    elif kind == 'outside':
+        msg.points[-1].positions = [10.0] * 7
+    elif kind == 'names':
+        msg.joint_names = ['j1'] * 7
+    elif kind == 'forever':
+        msg.points[-1].time_from_start.sec = 2**31 - 1
+    elif kind == 'many':
+        msg = sampled_trajectory_msg(JOINT_NAMES, 0.01, np.tile(q_now, (30_001, 1)))
+    return msg
+
+
+@examples(ci=3)
+@given(arm=st.sampled_from(ARMS), kind=st.sampled_from(ADAPTER_COMMANDS), offsets=OFFSETS)
+def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
+    """The cell's joint_trajectory through the adapter: a valid one is followed, a bad one refused, a stop stops."""
+    cell = driver_cell
+    before = cell.at_rest()
+    goal = _near_home(offsets * 0.5)
+    seen = len(cell.rejections)
+    cell.trajectories[arm].publish(_adapter_command(kind, before[arm], goal))
+    interface = f'{cell.name}: {arm}/wam/joint_trajectory'
+    if kind == 'valid':
+        assert cell.wait_until(lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.02, 10.0), cell.rejections[seen:]
+        assert len(cell.rejections) == seen, cell.rejections[seen:]
+    elif kind != 'stop':
+        assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{kind} not refused'
+        cell.spin_for(0.3)
+        assert cell.moved(before) < MOVED
+    cell.count(interface, kind in ('valid', 'stop'))
+    if cell.spec.command_timeout is not None:
+        cell.sim_wait(cell.spec.command_timeout + 0.2)  # the driver has left streaming
+    cell.alive()
