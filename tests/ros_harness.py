@@ -51,11 +51,19 @@ class ProcessGroup:
             cmd += ['--ros-args', *ros_args]
         return self.start_command(cmd, label=f'{package}_{name}', env=env)
 
-    def start_command(self, cmd: list, label: str, env: Optional[dict] = None) -> subprocess.Popen:
+    def start_command(self, cmd: list, label: str, env: Optional[dict] = None, stdin: bool = False) -> subprocess.Popen:
+        """Start cmd logging to a file; with stdin, its standard input is a pipe (``proc.stdin``)."""
         log_path = self.log_dir / f'{label}_{len(self.processes)}.log'
         log = open(log_path, 'w')
         full_env = dict(os.environ, PYTHONUNBUFFERED='1', **(env or {}))
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=full_env, start_new_session=True)
+        proc = subprocess.Popen(
+            cmd,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=full_env,
+            start_new_session=True,
+            stdin=subprocess.PIPE if stdin else None,
+        )
         self.processes.append((proc, log_path))
         return proc
 

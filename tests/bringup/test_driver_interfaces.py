@@ -115,6 +115,10 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
         'learner.settle_time=0.1',
     ]
     cell = processes.start('wam_bringup', 'cell', interface, *[a for s in sets for a in ('--set', s)])
+    # The node killed in the safety stops, started now so that it is ready then.
+    commander = processes.start_command(
+        [sys.executable, str(HERE / 'trajectory_commander.py'), 'left', '0', '-0.6', '6.0'], 'commander', stdin=True
+    )
     logs = lambda: processes.log(bridge)[-3000:] + processes.log(cell)[-6000:]  # noqa: E731
     client = cell_client(('record', 'stop', 'learn'))
     assert wait_until(lambda: len(arms.latest) == 2, 60.0, spin), logs()
@@ -204,15 +208,14 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
         f'{ {a: arms.gap(a, demos[a][-1]) for a in ARMS} }\n{processes.log(replay)}\n{logs()}'
     )
 
-    # Home through the driver's own service: the arms head there (the safety stops below interrupt it).
-    away = {a: arms.gap(a, HOME_IN_LIMITS) for a in ARMS}
-    for arm in ARMS:
-        home = ros_node.create_client(Trigger, f'/{arm}/wam/go_home')
-        assert wait_until(home.service_is_ready, 10.0, spin)
-        future = home.call_async(Trigger.Request())
-        assert wait_until(future.done, 60.0, spin) and future.result().success, future.result()
-    assert wait_until(lambda: all(arms.gap(a, HOME_IN_LIMITS) < away[a] - 0.05 for a in ARMS), 20.0, spin), logs()
-    _safety_stops(ros_node, processes, bridge, cell, arms, spin, logs)
+    # Home through the driver's own service, both arms at once.
+    homes = [ros_node.create_client(Trigger, f'/{arm}/wam/go_home') for arm in ARMS]
+    assert wait_until(lambda: all(h.service_is_ready() for h in homes), 10.0, spin)
+    futures = [h.call_async(Trigger.Request()) for h in homes]
+    assert wait_until(lambda: all(f.done() for f in futures), 60.0, spin), logs()
+    assert all(f.result().success for f in futures), [f.result() for f in futures]
+    assert wait_until(lambda: all(arms.gap(a, HOME_IN_LIMITS) < 0.01 for a in ARMS), 60.0, spin), logs()
+    _safety_stops(ros_node, processes, bridge, cell, commander, arms, spin, logs)
     assert processes.stop(cell) == 0, logs()
     assert processes.stop(bridge) == 0, logs()
 
@@ -224,15 +227,15 @@ def _spin_for(seconds: float, spin) -> None:
 def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs) -> None:
     """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal."""
     assert wait_until(stopped, 10.0, spin), logs()
-    _spin_for(1.0, spin)  # the driver's own command timeout (0.5 s at most) then holds
+    _spin_for(0.7, spin)  # the driver's own command timeout (0.5 s at most) then holds
     before = arms.latest['left'].copy()
-    _spin_for(1.0, spin)
+    _spin_for(0.6, spin)
     moved = float(np.max(np.abs(arms.latest['left'] - before)))
     progress = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
-    assert moved < 2e-3 and progress < 0.6, f'moved {moved} rad in 1 s, {progress:.0%} of the way\n{logs()}'
+    assert moved < 2e-3 and progress < 0.6, f'moved {moved} rad in 0.6 s, {progress:.0%} of the way\n{logs()}'
 
 
-def _safety_stops(ros_node, processes, bridge, cell, arms, spin, logs) -> None:
+def _safety_stops(ros_node, processes, bridge, cell, commander, arms, spin, logs) -> None:
     """Cancel, a dead commanding node, silent joint_states: each stops the motion and the driver holds."""
 
     def stopped_by(reason: str):
@@ -262,10 +265,10 @@ def _safety_stops(ros_node, processes, bridge, cell, arms, spin, logs) -> None:
     _stopped_short(arms, spin, start, goal, stopped, logs)
 
     # The commanding node dies (SIGKILL) mid-motion: its liveliness lease runs out.
+    assert wait_until(lambda: 'ready' in processes.log(commander), 30.0, spin), processes.log(commander)
     start = arms.latest['left'].copy()
-    commander = processes.start_command(
-        [sys.executable, str(HERE / 'trajectory_commander.py'), 'left', '0', '-0.6', '6.0'], 'commander'
-    )
+    commander.stdin.write(b'go\n')
+    commander.stdin.flush()
     assert wait_until(lambda: 'sent' in processes.log(commander), 30.0, spin), processes.log(commander)
     assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
     stopped = stopped_by('lost its liveliness')

@@ -2,7 +2,7 @@
 
     trajectory_commander.py <arm> <joint> <offset rad> <duration s>
 
-It waits for the arm's joint_states and the adapter's subscription, publishes a min-jerk move of
+It waits for the arm's joint_states, the adapter's subscription and a line on stdin, publishes a min-jerk move of
 one joint from the measured pose with the cell's command QoS (its liveliness lease) until the arm
 moves, prints "sent" and spins until it is stopped.
 """
@@ -37,6 +37,10 @@ def main() -> int:
         if not latest:
             print('no joint_states', flush=True)
             return 1
+        print('ready', flush=True)
+        sys.stdin.readline()  # started ahead of time; commands when told
+        for _ in range(5):  # the latest pose
+            rclpy.spin_once(node, timeout_sec=0.01)
         start = latest[-1]
         goal = start.copy()
         goal[joint] += offset

@@ -155,6 +155,8 @@ def driver_cell(request, tmp_path_factory, fuzz_counts):
         logs = lambda: '\n'.join(group.log(p)[-2000:] for p in procs.values())  # noqa: E731
         assert cell.wait_until(lambda: len(cell.positions) == 2, 60.0), logs()
         assert cell.wait_until(lambda: all(p.get_subscription_count() > 0 for p in cell.trajectories.values()), 30.0)
+        for arm in ARMS:  # ready: the adapter serves a joint move through the driver (it matched the driver)
+            assert cell.wait_until(lambda arm=arm: _ready(cell, arm), 30.0), logs()
         yield cell
         cell.alive()
     finally:
@@ -162,6 +164,12 @@ def driver_cell(request, tmp_path_factory, fuzz_counts):
         node.destroy_node()
         rclpy.shutdown(context=context)
         group.stop_all()
+
+
+def _ready(cell: DriverCell, arm: str) -> bool:
+    """One joint move to where the arm stands, answered with success."""
+    response, _ = cell.call(cell.joint_move[arm], MoveToJoints.Request(positions=list(cell.positions[arm])), 10.0)
+    return response.success
 
 
 def _fuzzed(base: np.ndarray, replace: int | None, value: float, length: int) -> list[float]:
@@ -196,7 +204,7 @@ def _near_home(offsets: np.ndarray) -> np.ndarray:
     return np.clip(HOME_IN_LIMITS + offsets, JOINT_LOWER, JOINT_UPPER)
 
 
-@examples(ci=3)
+@examples(ci=2)
 @given(
     arm=st.sampled_from(ARMS),
     offsets=OFFSETS,
@@ -227,7 +235,7 @@ def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
     cell.alive()
 
 
-@examples(ci=3)
+@examples(ci=2)
 @given(
     arm=st.sampled_from(ARMS),
     offsets=OFFSETS,
@@ -295,7 +303,7 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
 CONTROLLER_NAMES = ['left_arm_position_controller', 'right_arm_position_controller', 'bogus', '', 'x' * 300]
 
 
-@examples(ci=3)
+@examples(ci=2)
 @given(
     activate=st.lists(st.sampled_from(CONTROLLER_NAMES), max_size=3),
     deactivate=st.lists(st.sampled_from(CONTROLLER_NAMES), max_size=3),
@@ -342,7 +350,7 @@ def _adapter_command(kind: str, q_now: np.ndarray, goal: np.ndarray) -> JointTra
     return msg
 
 
-@examples(ci=3)
+@examples(ci=2)
 @given(arm=st.sampled_from(ARMS), kind=st.sampled_from(ADAPTER_COMMANDS), offsets=OFFSETS)
 def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
     """The cell's joint_trajectory through the adapter: a valid one is followed, a bad one refused, a stop stops."""

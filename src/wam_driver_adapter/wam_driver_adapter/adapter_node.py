@@ -296,6 +296,7 @@ class DriverAdapterNode(Node):
             names, times, pos, vel, acc = trajectory_fields(msg)
             traj = validate_trajectory(names, times, pos, vel, acc, measured, start_tolerance=self.start_tolerance)
             self._check_clear(name, traj.times, traj.positions)
+            self._check_driver_listens(name)
         except (TrajectoryRejected, RequestRefused, ValueError) as exc:
             self._reject(name, str(exc))
             return
@@ -331,6 +332,12 @@ class DriverAdapterNode(Node):
         (contact,) = first_contact(motions, self.cell, COLLISION_DT, self.clearance)
         if contact is not None:
             raise RequestRefused(f'the motion would collide: {contact.describe()}')
+
+    def _check_driver_listens(self, name: str) -> None:
+        """RequestRefused while the driver does not subscribe to the arm's command topic (a command would be lost)."""
+        publisher = self.pub_driver[name]
+        if publisher.get_subscription_count() == 0:
+            raise RequestRefused(f'the {self.spec.name} driver does not subscribe to {publisher.topic_name}')
 
     def _forward(self, name: str, times, positions, velocities=None, accelerations=None) -> None:
         """A trajectory to the arm's joint_trajectory_controller, in its joint names."""
@@ -488,6 +495,10 @@ class DriverAdapterNode(Node):
         self._stop(arm, what)
         self._streaming_over(arm)
         if self.spec.controller is not None:
+            try:
+                self._check_driver_listens(arm)
+            except RequestRefused as exc:
+                return False, f'{what} refused: {exc}'
             duration = min_jerk_duration(start, target, self.move_speed)
             q, qd = sampled_min_jerk_move(start, target, duration, MOVE_DT)
             self._forward(arm, np.linspace(0.0, duration, len(q)), q, qd)

@@ -107,8 +107,14 @@ class DriverEmulation:
             self.bridge._reject(b, f'{self.spec.command}: {exc}')
 
     def _wait_move(self, b: int, duration: float) -> None:
-        """Block the reply until the move has ended, as libbarrett's blocking moveTo does."""
+        """Block the reply until the move has ended, as libbarrett's blocking moveTo does.
+
+        The physics takes the move at its next tick: first wait for it to start, then to end.
+        """
         deadline = time.monotonic() + BLOCKING_WALL_FACTOR * duration + 5.0
+        started = time.monotonic() + 5.0
+        while not self.bridge.moving(b) and time.monotonic() < min(started, deadline):
+            time.sleep(0.002)
         while self.bridge.moving(b) and time.monotonic() < deadline:
             time.sleep(0.01)
 
