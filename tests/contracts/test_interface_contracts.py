@@ -5,20 +5,15 @@ The facts were read from each driver's source at the commit they name; the inter
 so that DDS matches them on the wire with the drivers' own builds.
 """
 
-import importlib
 from pathlib import Path
 
 import pytest
 import yaml
 
+from wam_cell_description.ros.conversions import interface_class
+
 FACTS = yaml.safe_load((Path(__file__).with_name('upstream_interfaces.yaml')).read_text())
 PARTS = {'srv': ('Request', 'Response'), 'action': ('Goal', 'Result', 'Feedback')}
-
-
-def interface_class(type_name: str):
-    """The Python class of ``pkg/kind/Name``."""
-    pkg, kind, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
 
 
 def fields_of(type_name: str) -> dict:

@@ -78,19 +78,12 @@ class DriverSpec:
         name = name.format(arm=arm)
         if name.startswith('/'):
             return name
-        return f'{"/" + namespaces[arm].strip("/") if namespaces[arm].strip("/") else ""}/{name}'
+        prefix = namespaces[arm].strip('/')
+        return f'/{prefix}/{name}' if prefix else f'/{name}'
 
     def arm_joint_names(self, arm: str) -> tuple[str, ...]:
         """The driver's names of an arm's joints, in Barrett order."""
         return tuple(self.joint_names.format(i=i, arm=arm) for i in range(1, 8))
-
-    def service(self, role: str) -> tuple[str, str] | None:
-        return self.services.get(role)
-
-    @property
-    def shares_joint_states(self) -> bool:
-        """Both arms on one joint_states topic (a ros2_control joint_state_broadcaster)."""
-        return self.joint_states.startswith('/')
 
 
 DRIVERS: dict[str, DriverSpec] = {
