@@ -42,6 +42,7 @@ TEACHER_IK_SEED = np.array([1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0])  # the virtual t
 # The test's readers of 500 Hz streams keep only the newest message: one process spinning one callback
 # at a time would otherwise fall behind on a loaded machine and read old states.
 NEWEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+BRIDGE_NODES = ('sim_bridge', 'sim_bridge_streams', 'sim_bridge_physics')  # the nodes of the bridge's process
 GRAPH_NOISE = ('/rosout', '/parameter_events', '/clock', '/sim_bridge/', '/wam/teacher_', '/left/wam/', '/right/wam/')
 
 
@@ -133,8 +134,8 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
 
     # The bridge serves the driver's names and types, at its rate.
     expected = served_by(interface)
-    assert wait_until(lambda: _graph(ros_node, ('sim_bridge', 'sim_bridge_physics')) == expected, 20.0, spin), (
-        _graph(ros_node, ('sim_bridge', 'sim_bridge_physics')),
+    assert wait_until(lambda: _graph(ros_node, BRIDGE_NODES) == expected, 20.0, spin), (
+        _graph(ros_node, BRIDGE_NODES),
         expected,
     )
     # The rate, from a reliable reader that keeps every message (the others keep the newest only).
@@ -172,7 +173,10 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     assert wait_until(lambda: teacher.poll() is not None, 120.0, spin), processes.log(teacher)
     assert teacher.returncode == 0, processes.log(teacher) + logs()
     stamps = [m.message.header.stamp for m in read_messages(demo, topics=['/left/wam/joint_states'])]
-    recorded = [s.sec + 1e-9 * s.nanosec for s in (stamps[0], stamps[-1])]
+    seconds = np.array([s.sec + 1e-9 * s.nanosec for s in stamps])
+    recorded = [seconds[0], seconds[-1]]
+    # Nothing lost on the way through the adapter to the recorder: every tick of the driver is there.
+    assert np.max(np.diff(seconds)) < 1.5 / spec.rate_hz, np.sort(np.diff(seconds))[-5:]
     # The recorder takes a moment to start: the demonstration may lack the pull's first instants.
     assert recorded[0] <= first_pull + 0.3 and recorded[1] >= path_end - 0.05, (recorded, first_pull, path_end)
     assert 'free drive' in processes.log(cell), logs()

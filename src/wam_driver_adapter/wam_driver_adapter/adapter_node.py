@@ -14,6 +14,8 @@ recorder, replay and the virtual teacher run unchanged on real arms:
   hold_joint_pos (std_srvs/SetBool, false = free drive), gravity_comp (std_srvs/SetBool)
                     through the driver's services (ros2_control: a slow trajectory, and the
                     controller switched off for free drive).
+The 500 Hz traffic (the relayed states, the set-point stream) runs on the ``driver_adapter_streams``
+node, on a single-threaded executor of its own (wam_cell_description.ros.node_main.streams_node).
 Streaming also stops when the driver's joint_states are silent for state_timeout (steady clock):
 the WAM drivers then hold after their own command timeout; a ros2_control controller gets an
 empty trajectory (it holds). Rejections go to ``/driver_adapter/rejections`` as well as the log.
@@ -51,7 +53,7 @@ from wam_cell_description.ros.conversions import (
     trajectory_fields,
     trajectory_msg,
 )
-from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.node_main import run_node, streams_node
 from wam_cell_description.ros.parameters import COMMAND_LIMITS, RequestLimits, checked_command, declare, declare_cell
 from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.trajectory_validation import (
@@ -188,10 +190,11 @@ class DriverAdapterNode(Node):
         self.arms = {arm: _Arm(arm, self.spec.arm_joint_names(arm)) for arm in arm_names}
         self._drivers_group = ReentrantCallbackGroup()
         self.pub_reject = self.create_publisher(String, '/driver_adapter/rejections', REJECTION_QOS)
+        self.streams = streams_node(self)
         self._serve_states()
         self._serve_commands(lease)
         self._serve_services()
-        self.create_timer(self.stream_period, self._stream_tick, callback_group=MutuallyExclusiveCallbackGroup())
+        self.streams.create_timer(self.stream_period, self._stream_tick)
         self.create_timer(1.0 / status_rate, self._publish_status, callback_group=MutuallyExclusiveCallbackGroup())
         # The watchdog runs on the steady clock: a stopped sim (or a dead driver) stops the node
         # clock too, and must still stop the motion.
@@ -217,26 +220,27 @@ class DriverAdapterNode(Node):
     # --- states ----------------------------------------------------------------------------
 
     def _serve_states(self) -> None:
+        # Two seconds of states queue on each side: a relay held up that long loses none.
         state_qos = QoSProfile(
             depth=int(2.0 * self.spec.rate_hz), reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
         )
         self.pub_states = {
-            arm: self.create_publisher(JointState, driver.topic(arm, driver.JOINT_STATES), state_qos)
+            arm: self.streams.create_publisher(JointState, driver.topic(arm, driver.JOINT_STATES), state_qos)
             for arm in self.arms
         }
-        group = MutuallyExclusiveCallbackGroup()  # states in their order
         by_topic: dict[str, list[str]] = {}
         for arm in self.arms:
             by_topic.setdefault(self._resolve(arm, self.spec.joint_states), []).append(arm)
         for topic, arms in by_topic.items():
-            self.create_subscription(
-                JointState, topic, lambda m, arms=arms: self._on_driver_state(arms, m), DRIVER_QOS, callback_group=group
+            self.streams.create_subscription(
+                JointState, topic, lambda m, arms=arms: self._on_driver_state(arms, m), state_qos
             )
         if self.spec.pose is not None:
             for arm in self.arms:
-                publisher = self.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos)
-                self.create_subscription(
-                    PoseStamped, self._resolve(arm, self.spec.pose), publisher.publish, DRIVER_QOS, callback_group=group
+                publisher = self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos)
+                # Relayed as it came (serialized): nothing in a pose is renamed.
+                self.streams.create_subscription(
+                    PoseStamped, self._resolve(arm, self.spec.pose), publisher.publish, state_qos, raw=True
                 )
 
     @_guarded

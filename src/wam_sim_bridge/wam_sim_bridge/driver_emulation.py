@@ -6,7 +6,10 @@ and serves its joint-move, home, gravity and hold services; the set-point follow
 streaming, and after the driver's command timeout of sim time without a command the arm holds
 where it is. The ros2_control cell has a joint_trajectory_controller per arm (its
 ``joint_trajectory`` topic; an empty trajectory stops and holds) and the controller manager's
-switch and list services; free drive is a deactivated controller.
+switch and list services; free drive is a deactivated controller. The 500 Hz command streams are
+taken on the ``sim_bridge_streams`` node (wam_cell_description.ros.node_main.streams_node): one
+through the bridge's multi-threaded executor falls behind on a loaded machine, and a set-point taken
+late would end a joint move that started after it.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from trajectory_msgs.msg import JointTrajectory
 from controller_manager_msgs.msg import ControllerState
 from wam_cell_description.driver_interface import DriverSpec
 from wam_cell_description.ros.conversions import interface_class, streamed_values
+from wam_cell_description.ros.node_main import streams_node
 from wam_cell_description.trajectory_validation import checked_joint_positions
 
 from .core.world import default_start
@@ -39,23 +43,22 @@ class DriverEmulation:
         self.bridge, self.spec = bridge, spec
         self.log = bridge.get_logger()
         resolve = lambda arm, name: spec.resolve(arm, name, namespaces)  # noqa: E731
+        streams = streams_node(bridge) if spec.controller is None else None
         for b, arm in enumerate(bridge.arm_names):
-            group = MutuallyExclusiveCallbackGroup()  # an arm's commands in the order sent
             if spec.controller is not None:
                 bridge.create_subscription(
                     JointTrajectory,
                     resolve(arm, spec.command),
                     lambda m, b=b: self._on_controller_trajectory(b, m),
                     COMMAND_QOS,
-                    callback_group=group,
+                    callback_group=MutuallyExclusiveCallbackGroup(),  # an arm's commands in the order sent
                 )
                 continue
-            bridge.create_subscription(
+            streams.create_subscription(
                 interface_class(spec.command_type),
                 resolve(arm, spec.command),
                 lambda m, b=b: self._on_stream(b, m),
                 COMMAND_QOS,
-                callback_group=group,
             )
             for role, (name, type_name) in spec.services.items():
                 handler = getattr(self, f'_{role}')

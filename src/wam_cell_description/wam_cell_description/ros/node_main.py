@@ -1,4 +1,11 @@
-"""The Jazzy main() idiom shared by every executable of the project."""
+"""The Jazzy main() idiom shared by every executable of the project, and the streams node beside a node.
+
+rclpy's multi-threaded executor costs milliseconds of CPU per callback: measured here, one core relays
+about 200 JointState messages a second through it, against 2000 at 43 % of a core through the
+single-threaded executor. A node that both blocks in service callbacks (so needs threads) and handles
+500 Hz streams therefore keeps its streams on a :func:`streams_node` of its own, which :func:`run_node`
+spins on a single-threaded executor in its own thread (docs/design.md §2.2).
+"""
 
 import os
 import signal
@@ -7,9 +14,45 @@ import threading
 from typing import Callable, Optional
 
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+
+STREAMS_SUFFIX = '_streams'
+
+
+def streams_node(owner: Node) -> Node:
+    """A node ``<owner>_streams`` for the owner's high-rate subscriptions and timers, on the owner's clock.
+
+    :func:`run_node` spins it on a single-threaded executor in a thread of its own and destroys it
+    after the owner. It shares the owner's ``use_sim_time``; it serves no parameters of its own.
+    """
+    streams = Node(
+        owner.get_name() + STREAMS_SUFFIX,
+        namespace=owner.get_namespace(),
+        context=owner.context,
+        parameter_overrides=[Parameter('use_sim_time', value=owner.get_parameter('use_sim_time').value)],
+        start_parameter_services=False,
+    )
+    owner.__dict__.setdefault('streams_nodes', []).append(streams)
+    return streams
+
+
+def _spin_in_thread(node: Node, stop: threading.Event) -> tuple[Executor, threading.Thread]:
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+
+    def spin() -> None:
+        try:
+            while node.context.ok() and not stop.is_set():
+                executor.spin_once(timeout_sec=0.1)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+
+    thread = threading.Thread(target=spin, name=node.get_name(), daemon=True)
+    thread.start()
+    return executor, thread
 
 
 def run_node(
@@ -25,6 +68,7 @@ def run_node(
     last message). Both exit 0. finished(node) ends the loop for a node with a job of its
     own; its exit_code attribute, if set, is the exit code. A ValueError while building the
     node (a bad parameter) is printed and exits 1; SIGINT while it is being built exits 0.
+    The node's :func:`streams_node` companions spin in threads of their own meanwhile.
     """
     terminate = threading.Event()
     # rclpy's SIGINT handler shuts the context down, then calls the handler it found: this one,
@@ -35,9 +79,12 @@ def run_node(
     node = None
     code = 0
     executor = make_executor()
+    spinning: list[tuple[Executor, threading.Thread]] = []
+    stop_streams = threading.Event()
     try:
         node = make_node()
         executor.add_node(node)
+        spinning = [_spin_in_thread(streams, stop_streams) for streams in getattr(node, 'streams_nodes', [])]
         while rclpy.ok() and not terminate.is_set() and not (finished is not None and finished(node)):
             executor.spin_once(timeout_sec=0.1)
         code = getattr(node, 'exit_code', None) or 0
@@ -54,5 +101,11 @@ def run_node(
         executor.shutdown()
         if node is not None:
             node.destroy_node()
+        stop_streams.set()
+        for streams_executor, thread in spinning:
+            thread.join(2.0)
+            streams_executor.shutdown()
+        for streams in getattr(node, 'streams_nodes', []):
+            streams.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -26,7 +26,7 @@ from wam_cell_description import driver_interface as driver
 from wam_cell_description.collision import DEFAULT_CLEARANCE
 from wam_cell_description.kinematics import ARMS, JOINT_NAMES
 from wam_cell_description.request_limits import OneAtATime, RequestRefused, in_range, readable_file, short_string
-from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.node_main import run_node, streams_node
 from wam_cell_description.ros.parameters import RequestLimits, declare, declare_cell, declare_string_list
 from wam_cell_description.trajectory_validation import DEFAULT_LIMIT_MARGIN
 from wam_dmp_node.core.files.demo_sources import load_demonstrations, time_scaled
@@ -194,6 +194,7 @@ class LearnerNode(Node):
         self._running: _Running | None = None
         self._status: dict[str, EpisodeProgress] = {}
         self._last_id = ''
+        self.streams = streams_node(self)  # the robot backend's 500 Hz joint_states
         group = ReentrantCallbackGroup()  # status and cancel answer while a start is being prepared
         self.progress_pub = self.create_publisher(EpisodeProgress, '~/progress', 10)
         self.result_pub = self.create_publisher(EpisodeResult, '~/episode_result', LATCHED)
@@ -373,6 +374,7 @@ class LearnerNode(Node):
             }
             return RobotBackend(
                 self,
+                self.streams,
                 dt,
                 topics,
                 self.joint_names,

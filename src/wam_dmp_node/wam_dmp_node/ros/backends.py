@@ -204,6 +204,7 @@ class RobotBackend:
     def __init__(
         self,
         node: Node,
+        streams: Node,
         dt: float,
         topics: Mapping[str, Mapping[str, str]],
         joint_names: Mapping[str, Sequence[str]],
@@ -216,7 +217,7 @@ class RobotBackend:
         joint_move_services: Mapping[str, str] | None = None,
         start_move_timeout: float = 60.0,
     ) -> None:
-        self.node, self.dt, self.dry_run, self.screen = node, dt, dry_run, screen
+        self.node, self.streams, self.dt, self.dry_run, self.screen = node, streams, dt, dry_run, screen
         self.start_move_timeout = start_move_timeout
         # The driver's names of each arm's joints, in Barrett order wam_j1..wam_j7.
         self.joint_names = {arm: list(joint_names[arm]) for arm in topics}
@@ -229,13 +230,11 @@ class RobotBackend:
         # A best-effort subscription matches reliable and best-effort publishers alike, and
         # drivers differ; a late sample is useless to the recording anyway.
         state_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        # On the streams node (its own single-threaded executor): the node's multi-threaded one would
+        # take 500 Hz states too slowly to record them (wam_cell_description.ros.node_main).
         self._subscriptions = [
-            node.create_subscription(
-                JointState,
-                names['joint_states'],
-                lambda msg, arm=arm: self._on_state(arm, msg),
-                state_qos,
-                callback_group=group,
+            streams.create_subscription(
+                JointState, names['joint_states'], lambda msg, arm=arm: self._on_state(arm, msg), state_qos
             )
             for arm, names in topics.items()
         ]
@@ -254,7 +253,7 @@ class RobotBackend:
         for client in self._joint_move.values():
             self.node.destroy_client(client)
         for subscription in self._subscriptions:
-            self.node.destroy_subscription(subscription)
+            self.streams.destroy_subscription(subscription)
         for publisher in self._publishers.values():
             self.node.destroy_publisher(publisher)
 
