@@ -71,13 +71,15 @@ class _Arms:
 
     def __init__(self, node) -> None:
         self.latest: dict = {}
+        self.stamps: dict = {}  # the newest relayed stamp (s)
         for arm in ARMS:
             node.create_subscription(
-                JointState,
-                f'/{arm}/wam/joint_states',
-                lambda m, arm=arm: self.latest.__setitem__(arm, np.array(m.position)),
-                NEWEST,
+                JointState, f'/{arm}/wam/joint_states', lambda m, arm=arm: self._on(arm, m), NEWEST
             )
+
+    def _on(self, arm: str, msg: JointState) -> None:
+        self.latest[arm] = np.array(msg.position)
+        self.stamps[arm] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
     def gap(self, arm: str, q: np.ndarray) -> float:
         return float(np.max(np.abs(self.latest[arm] - q)))
@@ -167,8 +169,8 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     assert wait_until(lambda: driver_stamps[-1] >= first_pull - 0.3, 60.0, spin)
     started = client.call('record', path=str(demo))
     assert started.success, started.message
-    # A little after, for the messages on their way to the recorder through the adapter.
-    assert wait_until(lambda: driver_stamps[-1] >= path_end + 0.3, 60.0, spin)
+    # Stopped once the adapter has relayed the path's end: what has arrived by the stop is recorded.
+    assert wait_until(lambda: min(arms.stamps.values()) >= path_end + 0.1, 60.0, spin)
     assert client.call('stop').success
     assert wait_until(lambda: teacher.poll() is not None, 120.0, spin), processes.log(teacher)
     assert teacher.returncode == 0, processes.log(teacher) + logs()

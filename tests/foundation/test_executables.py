@@ -57,7 +57,12 @@ def test_node_starts_and_exits_cleanly(ros_node, processes, tmp_path, package, e
 def test_cell_launcher_starts_its_graph_and_exits_cleanly(ros_node, processes, sig):
     proc = processes.start('wam_bringup', 'cell', 'sim', '--only', 'dmp', '--only', 'learner')
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.1)  # noqa: E731
-    assert wait_until(lambda: {'dmp', 'learner'} <= _node_names(ros_node), 30.0, spin), processes.log(proc)
+    assert wait_until(lambda: {'dmp', 'learner', 'learner_streams'} <= _node_names(ros_node), 30.0, spin), (
+        processes.log(proc)
+    )
+    # The launcher's name remap does not give the learner's streams node the learner's name too.
+    names = [name for name, _ in ros_node.get_node_names_and_namespaces()]
+    assert names.count('learner') == 1 and names.count('learner_streams') == 1, names
     assert processes.stop(proc, sig=sig, timeout=15.0) == 0, processes.log(proc)
     assert wait_until(lambda: not {'dmp', 'learner'} & _node_names(ros_node), 30.0, spin), (
         f'cell left nodes running:\n{processes.log(proc)}'

@@ -7,9 +7,9 @@ streaming, and after the driver's command timeout of sim time without a command 
 where it is. The ros2_control cell has a joint_trajectory_controller per arm (its
 ``joint_trajectory`` topic; an empty trajectory stops and holds) and the controller manager's
 switch and list services; free drive is a deactivated controller. The 500 Hz command streams are
-taken on the ``sim_bridge_streams`` node (wam_cell_description.ros.node_main.streams_node): one
-through the bridge's multi-threaded executor falls behind on a loaded machine, and a set-point taken
-late would end a joint move that started after it.
+taken on the bridge's ``sim_bridge_streams`` node (wam_cell_description.ros.node_main.streams_node):
+through the bridge's multi-threaded executor they fell behind on a loaded machine, and a set-point
+taken late ended a joint move that had started after it.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from trajectory_msgs.msg import JointTrajectory
 from controller_manager_msgs.msg import ControllerState
 from wam_cell_description.driver_interface import DriverSpec
 from wam_cell_description.ros.conversions import interface_class, streamed_values
-from wam_cell_description.ros.node_main import streams_node
 from wam_cell_description.trajectory_validation import checked_joint_positions
 
 from .core.world import default_start
@@ -39,11 +38,10 @@ BLOCKING_WALL_FACTOR = 10.0  # a blocking move's reply waits at most this x its 
 class DriverEmulation:
     """One real driver's interface for every arm of the bridge."""
 
-    def __init__(self, bridge, spec: DriverSpec, namespaces, callback_group) -> None:
+    def __init__(self, bridge, streams, spec: DriverSpec, namespaces, callback_group) -> None:
         self.bridge, self.spec = bridge, spec
         self.log = bridge.get_logger()
         resolve = lambda arm, name: spec.resolve(arm, name, namespaces)  # noqa: E731
-        streams = streams_node(bridge) if spec.controller is None else None
         for b, arm in enumerate(bridge.arm_names):
             if spec.controller is not None:
                 bridge.create_subscription(

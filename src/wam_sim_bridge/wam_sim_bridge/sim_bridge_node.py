@@ -26,7 +26,9 @@ local, depth 50) and ``/clock`` (at clock_rate) when use_sim_clock is true.
 QoS: joint_states and pose are reliable, keep-last with 2 s of history (so a reliable reader
 that was descheduled for a while still gets its repairs; a reader on default QoS matches), the
 command topics reliable depth 10; teacher_path reliable depth 1; teacher_wrench is best effort
-depth 1 (only the newest force matters); /clock is best effort depth 1 like Gazebo's.
+depth 1 (only the newest force matters); /clock is best effort depth 1 like Gazebo's. The command
+topics and the wrench are taken on the ``sim_bridge_streams`` node, one callback at a time in the
+order sent (wam_cell_description.ros.node_main.streams_node); services on the node's own threads.
 
 The physics + publish loop runs in a process of its own (physics_process.py): ticks on a fixed
 grid, stamped with the tick's sim time, paced on wall deadlines; batch rollouts run in a worker
@@ -44,7 +46,7 @@ from functools import partial
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Path
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -56,7 +58,7 @@ from wam_cell_description import kinematics as kin
 from wam_cell_description.motion import min_jerk_move
 from wam_cell_description.request_limits import OneAtATime, RequestRefused
 from wam_cell_description.ros.conversions import path_arrays, trajectory_fields, trajectory_msg
-from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.node_main import run_node, streams_node
 from wam_cell_description.ros.parameters import COMMAND_LIMITS, RequestLimits, checked_command, declare, declare_cell
 from wam_cell_description.trajectory_validation import TrajectoryRejected, checked_joint_positions, validate_trajectory
 from wam_learning_msgs.msg import BimanualTrajectory
@@ -273,17 +275,16 @@ class SimBridgeNode(Node):
         self.exit_code: int | None = None
 
         cbg = ReentrantCallbackGroup()
+        # Commands and the teaching hand's wrench, at up to 500 Hz each, on a single-threaded executor of
+        # their own (wam_cell_description.ros.node_main): taken in the order sent, and not late.
+        self.streams = streams_node(self)
         if self.driver is not None:
-            self._emulation = DriverEmulation(self, self.driver, self.driver_namespaces, cbg)
+            self._emulation = DriverEmulation(self, self.streams, self.driver, self.driver_namespaces, cbg)
         for b, ns in enumerate(ns_list):
             if self.driver is None:
                 self._serve_native_arm(b, ns, cbg)
-            self.create_subscription(
-                WrenchStamped,
-                f'{ns}/{driver.TEACHER_WRENCH}',
-                lambda m, b=b: self._on_wrench(b, m),
-                LATEST_QOS,
-                callback_group=cbg,
+            self.streams.create_subscription(
+                WrenchStamped, f'{ns}/{driver.TEACHER_WRENCH}', lambda m, b=b: self._on_wrench(b, m), LATEST_QOS
             )
             self.create_subscription(
                 Path,
@@ -298,12 +299,8 @@ class SimBridgeNode(Node):
 
     def _serve_native_arm(self, b: int, ns: str, cbg) -> None:
         """The cell's own interface of one arm (driver_interface native)."""
-        self.create_subscription(
-            JointTrajectory,
-            f'{ns}/{driver.JOINT_TRAJECTORY}',
-            lambda m, b=b: self._on_trajectory(b, m),
-            STATE_QOS,
-            callback_group=MutuallyExclusiveCallbackGroup(),  # an arm's commands in the order sent
+        self.streams.create_subscription(
+            JointTrajectory, f'{ns}/{driver.JOINT_TRAJECTORY}', lambda m, b=b: self._on_trajectory(b, m), STATE_QOS
         )
         self.create_service(
             Trigger, f'{ns}/{driver.GO_HOME}', lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg

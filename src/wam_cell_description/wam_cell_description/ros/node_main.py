@@ -28,10 +28,14 @@ def streams_node(owner: Node) -> Node:
     :func:`run_node` spins it on a single-threaded executor in a thread of its own and destroys it
     after the owner. It shares the owner's ``use_sim_time``; it serves no parameters of its own.
     """
+    name = owner.get_name() + STREAMS_SUFFIX
     streams = Node(
-        owner.get_name() + STREAMS_SUFFIX,
+        name,
         namespace=owner.get_namespace(),
         context=owner.context,
+        # A launcher's name remap (__node:=, as `cell` and launch_ros give) applies to every node of the
+        # process; a local one takes precedence, so the two nodes keep two names.
+        cli_args=['--ros-args', '-r', f'__node:={name}'],
         parameter_overrides=[Parameter('use_sim_time', value=owner.get_parameter('use_sim_time').value)],
         start_parameter_services=False,
     )

@@ -16,7 +16,7 @@ import time
 from datetime import datetime
 from functools import partial
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -129,6 +129,7 @@ class RecorderNode(Node):
 
         self._writer: Optional[McapRecordingWriter] = None
         self._recording_subscriptions: List[Any] = []
+        self._drains: List[Callable[[], None]] = []  # per recording subscription: write what waits on it
         self._recording_timers: List[Any] = []
         self._use_clock = False
         # Reentrant: while a start waits for its topics' publishers (an awaited pause, the one
@@ -256,9 +257,9 @@ class RecorderNode(Node):
         writer = McapRecordingWriter(
             path, compression=self.compression, chunk_size=self.chunk_size, flush_period=self.flush_period
         )
+        subscriptions = []
         try:
             self._use_clock = self.get_clock().ros_time_is_active
-            subscriptions = []
             for topic in names:
                 type_name, infos = found[topic]
                 type_hash = str(infos[0].topic_type_hash)
@@ -273,6 +274,9 @@ class RecorderNode(Node):
                 subscriptions.append(self.create_subscription(classes[topic], topic, callback, qos, raw=True))
                 attach(subscriptions[-1])
         except Exception:
+            for sub in subscriptions:
+                self.destroy_subscription(sub)
+            self._drains = []
             writer.close()
             raise
         self._writer = writer
@@ -301,20 +305,28 @@ class RecorderNode(Node):
                 log_time = info.get('received_timestamp') or time.time_ns()
             writer.write(channel, data, log_time, info.get('source_timestamp') or log_time)
 
+        def drain() -> None:
+            """Write the messages waiting on the subscription (at most DRAIN_LIMIT)."""
+            sub = subscription[0]
+            for _ in range(DRAIN_LIMIT):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                write(*taken)
+
         def on_message(data: bytes, info: Dict[str, Any]) -> None:
             try:
                 write(data, info)
-                for _ in range(DRAIN_LIMIT):
-                    sub = subscription[0]
-                    with sub.handle:
-                        taken = sub.handle.take_message(sub.msg_type, True)
-                    if taken is None:
-                        break
-                    write(*taken)
+                drain()
             except ValueError:
                 pass  # a message racing with stop after the file was closed
 
-        return on_message, subscription.append
+        def attach(sub) -> None:
+            subscription.append(sub)
+            self._drains.append(drain)
+
+        return on_message, attach
 
     def _flush(self) -> None:
         if self._writer is not None:
@@ -329,6 +341,10 @@ class RecorderNode(Node):
         """Unsubscribe and finish the file; return a message naming it and the count."""
         if self._writer is None:
             raise ValueError('not recording')
+        # What arrived before the stop is recorded: the messages still waiting in the queues too.
+        for drain in self._drains:
+            drain()
+        self._drains = []
         for sub in self._recording_subscriptions:
             self.destroy_subscription(sub)
         for timer in self._recording_timers:
