@@ -12,7 +12,7 @@ import yaml
 from wam_cell_description.driver_interface import DEFAULT_DRIVER_NAMESPACES, driver_spec
 
 FACTS = yaml.safe_load((Path(__file__).parent / 'contracts' / 'upstream_interfaces.yaml').read_text())
-SECTIONS = ('publishes', 'subscribes', 'services')
+SECTIONS = ('publishes', 'subscribes', 'services', 'actions')
 
 
 def upstream_name(driver_name: str, name: str, arm: str) -> str:
@@ -37,6 +37,8 @@ def served_by(driver_name: str, arms=('left', 'right'), namespaces=DEFAULT_DRIVE
     spec = driver_spec(driver_name)
     names = [n for n in (spec.joint_states, spec.pose, spec.status, spec.command) if n is not None]
     names += [name for name, _ in spec.services.values()]
+    if spec.trajectory_action is not None:
+        names.append(spec.trajectory_action[0])
     out: dict = {section: {} for section in SECTIONS}
     for arm in arms:
         for name in names:

@@ -19,6 +19,8 @@
   <exec_depend>wam_msgs</exec_depend>
   <exec_depend>wam_srvs</exec_depend>
   <exec_depend>controller_manager_msgs</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

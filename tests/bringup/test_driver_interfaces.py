@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from driver_facts import served_by
+from rclpy.action import get_action_server_names_and_types_by_node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_harness import wait_until
 from sensor_msgs.msg import JointState
@@ -43,17 +44,27 @@ TEACHER_IK_SEED = np.array([1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0])  # the virtual t
 # at a time would otherwise fall behind on a loaded machine and read old states.
 NEWEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 BRIDGE_NODES = ('sim_bridge', 'sim_bridge_streams', 'sim_bridge_physics')  # the nodes of the bridge's process
-GRAPH_NOISE = ('/rosout', '/parameter_events', '/clock', '/sim_bridge/', '/wam/teacher_', '/left/wam/', '/right/wam/')
+GRAPH_NOISE = (
+    '/_action/',
+    '/rosout',
+    '/parameter_events',
+    '/clock',
+    '/sim_bridge/',
+    '/wam/teacher_',
+    '/left/wam/',
+    '/right/wam/',
+)
 
 
 def _graph(node, names: tuple[str, ...]) -> dict:
     """Map section -> {name: type} of the given nodes, without the cell's own and ROS's own names."""
-    out = {'publishes': {}, 'subscribes': {}, 'services': {}}
+    out = {'publishes': {}, 'subscribes': {}, 'services': {}, 'actions': {}}
     for name in names:
         for section, query in (
             ('publishes', node.get_publisher_names_and_types_by_node),
             ('subscribes', node.get_subscriber_names_and_types_by_node),
             ('services', node.get_service_names_and_types_by_node),
+            ('actions', lambda n, ns: get_action_server_names_and_types_by_node(node, n, ns)),
         ):
             try:
                 found = query(name, '/')
@@ -184,7 +195,7 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     assert 'free drive' in processes.log(cell), logs()
 
     # A robot-backend episode through the adapter and the driver's command interface.
-    streamed = len(commands)
+    streamed, tracked = len(commands), processes.log(bridge).count('tracking')
     response = client.call(
         'learn',
         task='midpoint_via_points',
@@ -198,9 +209,12 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     result = client.wait_result(response.episode_id, 240.0)
     assert result.state == 'succeeded', f'{result.message}\n{logs()}'
     assert result.updates_done == 2 and np.all(np.isfinite(result.mean_rewards))
-    # Streamed set-points (the WAM drivers) or whole trajectories (a controller): one per tick or per move.
-    # (Counted by a reader that keeps the newest: a lower bound of what was sent.)
-    assert len(commands) - streamed > (50 if spec.controller is None else 4), len(commands) - streamed
+    if spec.trajectory_action is None:
+        # Streamed set-points, one per tick (counted by a reader that keeps the newest: a lower bound).
+        assert len(commands) - streamed > 50, len(commands) - streamed
+    else:
+        # The controller's goals, one per move and rollout, each tracked by the emulated controller.
+        assert processes.log(bridge).count('tracking') - tracked >= 4, logs()
 
     # Replay the demonstration onto the arms from where the episode left them: through its start to its end.
     demos = {arm: load_joint_state_demo(demo, f'/{arm}/wam/joint_states')[1] for arm in ARMS}

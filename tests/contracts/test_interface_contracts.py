@@ -59,10 +59,14 @@ def test_the_cells_driver_spec_is_the_upstream_driver(driver):
     facts, spec = FACTS['drivers'][driver], driver_spec(driver)
     served = served_by(driver)  # KeyError: a name the driver does not have
     assert all(served[s] for s in ('publishes', 'subscribes'))
-    for name, type_name in [(spec.command, spec.command_type)] + [(n, t) for n, t in spec.services.values()]:
+    named = [('subscribes', spec.command, spec.command_type)] + [('services', n, t) for n, t in spec.services.values()]
+    if spec.trajectory_action is not None:
+        named.append(('actions', *spec.trajectory_action))
+    for section, name, type_name in named:
         upstream = upstream_name(driver, name, 'left')
-        section = 'subscribes' if name == spec.command else 'services'
         assert facts[section][upstream] == type_name, f'{driver}: {upstream}'
+    # A driver whose source has an action has it in the spec (the adapter uses it).
+    assert bool(facts.get('actions')) == (spec.trajectory_action is not None)
     names = facts['joint_names']
     for arm in ('left', 'right'):
         expected = names[arm] if isinstance(names, dict) else names

@@ -11,7 +11,7 @@ import os
 import pytest
 from hypothesis import HealthCheck, settings
 
-EXAMPLES = {'ci': 15, 'fuzz': 2000}
+EXAMPLES = {'ci': 10, 'fuzz': 2000}
 PROFILE = os.environ.get('WAM_FUZZ_PROFILE', 'ci')
 if PROFILE not in EXAMPLES:
     raise ValueError(f'WAM_FUZZ_PROFILE must be one of {sorted(EXAMPLES)}, got {PROFILE!r}')

@@ -1,7 +1,7 @@
 """Property-based fuzzing of the drivers' side: the driver adapter, and the sim bridge as each driver.
 
-The adapter's joint move and commands, the bridge's streamed set-points, joint move and controller
-switch, for each of the three drivers.
+The adapter's joint move and commands, the bridge's streamed set-points, joint move, controller
+switch and controller action (follow_joint_trajectory), for each of the three drivers.
 
 For each of the three drivers one bridge serves that driver's interface and one adapter serves the
 cell's over it. After every example: both processes alive, the request answered within its bound, a
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 from conftest import examples
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from ros_harness import ProcessGroup
 from sensor_msgs.msg import JointState
@@ -149,8 +149,12 @@ def driver_cell(request, tmp_path_factory, fuzz_counts):
         for arm in ARMS
     }
     if spec.controller is not None:
+        from rclpy.action import ActionClient
+
         service, type_name = spec.services['switch_controller']
         cell.switch = node.create_client(interface_class(type_name), service)
+        action, type_name = spec.trajectory_action
+        cell.action = {arm: ActionClient(node, interface_class(type_name), action.format(arm=arm)) for arm in ARMS}
     try:
         logs = lambda: '\n'.join(group.log(p)[-2000:] for p in procs.values())  # noqa: E731
         assert cell.wait_until(lambda: len(cell.positions) == 2, 60.0), logs()
@@ -329,14 +333,14 @@ def test_switch_controller(driver_cell, activate, deactivate, strictness):
 ADAPTER_COMMANDS = ['valid', 'valid', 'stop', 'nan', 'fast', 'outside', 'names', 'far', 'forever', 'many']
 
 
-def _adapter_command(kind: str, q_now: np.ndarray, goal: np.ndarray) -> JointTrajectory:
-    """A joint_trajectory of ``kind`` for the cell's interface, from the measured pose ``q_now``."""
+def _adapter_command(kind: str, q_now: np.ndarray, goal: np.ndarray, names=JOINT_NAMES) -> JointTrajectory:
+    """A joint_trajectory of ``kind`` in ``names`` (the cell's by default), from the measured pose ``q_now``."""
     if kind == 'stop':
-        return JointTrajectory(joint_names=list(JOINT_NAMES))
+        return JointTrajectory(joint_names=list(names))
     start = q_now + 0.2 if kind == 'far' else q_now
     end = q_now + 1.0 if kind == 'fast' else goal
     positions, velocities = sampled_min_jerk_move(start, end, 0.8, 0.02)
-    msg = sampled_trajectory_msg(JOINT_NAMES, 0.8 / (len(positions) - 1), positions, velocities)
+    msg = sampled_trajectory_msg(names, 0.8 / (len(positions) - 1), positions, velocities)
     if kind == 'nan':
         msg.points[3].positions[2] = math.nan
     elif kind == 'outside':
@@ -370,4 +374,62 @@ def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
     cell.count(interface, kind in ('valid', 'stop'))
     if cell.spec.command_timeout is not None:
         cell.sim_wait(cell.spec.command_timeout + 0.2)  # the driver has left streaming
+    cell.alive()
+
+
+GOAL_KINDS = ['valid', 'valid', 'cancel', 'names', 'nan', 'outside', 'far', 'fast', 'empty']
+
+
+@examples(ci=2)
+@given(arm=st.sampled_from(ARMS), kind=st.sampled_from(GOAL_KINDS), offsets=OFFSETS)
+@example(arm='left', kind='cancel', offsets=np.full(7, 0.1))  # every outcome in CI too: canceled,
+@example(arm='right', kind='names', offsets=np.zeros(7))  # rejected,
+@example(arm='left', kind='nan', offsets=np.zeros(7))  # aborted
+def test_controller_action(driver_cell, arm, kind, offsets):
+    """The ros2_control cell's follow_joint_trajectory: each goal answered, and as the controller would.
+
+    A valid goal succeeds at its end, a canceled one holds short of it, another arm's joints are
+    rejected, a bad trajectory is aborted moving nothing.
+    """
+    from action_msgs.msg import GoalStatus
+
+    cell = driver_cell
+    if cell.spec.controller is None:
+        pytest.skip('the WAM drivers have no controller action')
+    client = cell.action[arm]
+    assert cell.wait_until(client.server_is_ready, 10.0)
+    before = cell.at_rest()
+    goal_q = _near_home(offsets)
+    # The controller's joint names; for 'names' the other arm's (a goal of joints the controller lacks).
+    names = list(cell.spec.arm_joint_names(next(a for a in ARMS if (a != arm) == (kind == 'names'))))
+    shape = {'names': 'valid', 'cancel': 'valid', 'empty': 'stop'}.get(kind, kind)
+    trajectory = _adapter_command(shape, before[arm], goal_q, names)
+    sent = client.send_goal_async(interface_class(cell.spec.trajectory_action[1]).Goal(trajectory=trajectory))
+    assert cell.wait_until(sent.done, ANSWER_BOUND), f'{kind}: goal not answered'
+    handle = sent.result()
+    interface = f'{cell.name}: {cell.spec.trajectory_action[0].format(arm=arm)}'
+    if kind == 'names':
+        assert not handle.accepted
+        cell.spin_for(0.2)
+        assert cell.moved(before) < MOVED
+        cell.count(interface, False)
+        return
+    assert handle.accepted, kind
+    if kind == 'cancel':
+        assert cell.wait_until(lambda: cell.moved(before) > 0.01, 5.0) or np.max(np.abs(goal_q - before[arm])) < 0.02
+        handle.cancel_goal_async()
+    done = handle.get_result_async()
+    assert cell.wait_until(done.done, 10.0 * 0.8 + ANSWER_BOUND), f'{kind}: no result'
+    status, result = done.result().status, done.result().result
+    if kind == 'valid':
+        assert status == GoalStatus.STATUS_SUCCEEDED and result.error_code == 0, result.error_string
+        assert np.max(np.abs(cell.positions[arm] - goal_q)) < 0.02
+    elif kind == 'cancel':
+        assert status in (GoalStatus.STATUS_CANCELED, GoalStatus.STATUS_SUCCEEDED), status  # a short move may end first
+    else:
+        assert status == GoalStatus.STATUS_ABORTED and result.error_code == result.INVALID_GOAL, (kind, status)
+        assert result.error_string
+        cell.spin_for(0.2)
+        assert cell.moved(before) < MOVED
+    cell.count(interface, kind in ('valid', 'cancel'))
     cell.alive()

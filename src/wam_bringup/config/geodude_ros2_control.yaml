@@ -2,8 +2,9 @@ description: >-
   two real WAMs in one bimanual ros2_control system (joints left_j1..7, right_j1..7 on
   /joint_states; left_arm_position_controller and right_arm_position_controller), its controller
   manager on the robot PC (docs/drivers.md). The driver adapter serves the cell's /<arm>/wam
-  interface over it: trajectories forwarded to each arm's controller, slow trajectories for the
-  moves to each rollout's start, the arm's controller switched off for free drive.
+  interface over it: trajectories as goals of each arm's controller's follow_joint_trajectory action,
+  slow trajectories for the moves to each rollout's start, the arm's controller switched off for
+  free drive.
 nodes:
   driver_adapter:
     package: wam_driver_adapter

@@ -72,6 +72,7 @@ class DriverSpec:
     status: str | None = None  # std_msgs/Bool
     services: Mapping[str, tuple[str, str]] = field(default_factory=dict)  # role -> (name, type)
     controller: str | None = None  # ros2_control: the arm's joint_trajectory_controller
+    trajectory_action: tuple[str, str] | None = None  # (name, type): the controller's FollowJointTrajectory
 
     def resolve(self, arm: str, name: str, namespaces: Mapping[str, str]) -> str:
         """The fully qualified name of one of this driver's names for an arm."""
@@ -144,6 +145,10 @@ DRIVERS: dict[str, DriverSpec] = {
         uses_rate_limits=False,
         joint_move_blocks=False,
         controller='{arm}_arm_position_controller',
+        trajectory_action=(
+            '/{arm}_arm_position_controller/follow_joint_trajectory',
+            'control_msgs/action/FollowJointTrajectory',
+        ),
         services={
             'switch_controller': (
                 '/controller_manager/switch_controller',

@@ -6,8 +6,9 @@ recorder, replay and the virtual teacher run unchanged on real arms:
   pose              geometry_msgs/PoseStamped  the driver's flange pose, where it publishes one
   move_is_done      std_msgs/Bool  false while a trajectory is streamed or forwarded (status_rate)
   joint_trajectory  trajectory_msgs/JointTrajectory  validated (docs/design.md §11), then streamed as
-                    the driver's real-time set-points at stream_rate (the WAM drivers) or forwarded to
-                    the arm's joint_trajectory_controller (ros2_control); an empty trajectory stops.
+                    the driver's real-time set-points at stream_rate (the WAM drivers) or sent as a
+                    goal of the arm's joint_trajectory_controller's follow_joint_trajectory action
+                    (ros2_control; its result ends the motion); an empty trajectory stops.
                     Publishers must offer a liveliness lease of at most command_lease: when one is
                     lost (the commanding node died), the motion stops.
   joint_move (wam_learning_msgs/srv/MoveToJoints), go_home (std_srvs/Trigger),
@@ -17,8 +18,8 @@ recorder, replay and the virtual teacher run unchanged on real arms:
 The 500 Hz traffic (the relayed states, the set-point stream) runs on the ``driver_adapter_streams``
 node, on a single-threaded executor of its own (wam_cell_description.ros.node_main.streams_node).
 Streaming also stops when the driver's joint_states are silent for state_timeout (steady clock):
-the WAM drivers then hold after their own command timeout; a ros2_control controller gets an
-empty trajectory (it holds). Rejections go to ``/driver_adapter/rejections`` as well as the log.
+the WAM drivers then hold after their own command timeout; a ros2_control controller's goal is
+canceled (it holds). Rejections go to ``/driver_adapter/rejections`` as well as the log.
 """
 
 from __future__ import annotations
@@ -31,7 +32,10 @@ from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
+from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
+from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -101,7 +105,7 @@ class _Arm:
     stream: SetPointStream | None = None
     started: float = 0.0  # node clock (s) of the stream's start
     last_set_point: float | None = None  # node clock (s) of the latest set-point sent
-    busy_until: float | None = None  # ros2_control: node clock (s) when the forwarded trajectory ends
+    goal: object | None = None  # ros2_control: the goal sent (its future until answered, then its handle)
 
 
 class DriverAdapterNode(Node):
@@ -261,8 +265,7 @@ class DriverAdapterNode(Node):
     def _serve_commands(self, lease: float) -> None:
         qos = command_qos(lease)
         group = MutuallyExclusiveCallbackGroup()  # an arm's commands in the order sent
-        self.pub_driver = {}
-        command_type = interface_class(self.spec.command_type)
+        self.pub_driver, self.action_clients = {}, {}
         for arm in self.arms:
             self.create_subscription(
                 JointTrajectory,
@@ -274,9 +277,16 @@ class DriverAdapterNode(Node):
                     liveliness=lambda info, arm=arm: self._on_liveliness(arm, info)
                 ),
             )
-            self.pub_driver[arm] = self.create_publisher(
-                command_type, self._resolve(arm, self.spec.command), DRIVER_QOS
-            )
+            if self.spec.trajectory_action is not None:
+                action, action_type = self.spec.trajectory_action
+                self.action_type = interface_class(action_type)
+                self.action_clients[arm] = ActionClient(
+                    self, self.action_type, action.format(arm=arm), callback_group=ReentrantCallbackGroup()
+                )
+            else:
+                self.pub_driver[arm] = self.create_publisher(
+                    interface_class(self.spec.command_type), self._resolve(arm, self.spec.command), DRIVER_QOS
+                )
         self.pub_status = {
             arm: self.create_publisher(Bool, driver.topic(arm, driver.MOVE_IS_DONE), 10) for arm in self.arms
         }
@@ -307,7 +317,7 @@ class DriverAdapterNode(Node):
         except Exception as exc:  # noqa: BLE001
             self._reject(name, f'{type(exc).__name__}: {exc}')
             return
-        if self.spec.controller is not None:
+        if self.action_clients:
             self._forward(name, traj.times, traj.positions, traj.velocities, traj.accelerations)
         else:
             with arm.lock:
@@ -330,7 +340,7 @@ class DriverAdapterNode(Node):
             if other == name:
                 continue
             with arm.lock:
-                standing = arm.stream is None and arm.busy_until is None and arm.measured is not None
+                standing = arm.stream is None and arm.goal is None and arm.measured is not None
                 if standing:
                     motions[other] = np.broadcast_to(arm.measured, path.shape)[None]
         (contact,) = first_contact(motions, self.cell, COLLISION_DT, self.clearance)
@@ -338,18 +348,59 @@ class DriverAdapterNode(Node):
             raise RequestRefused(f'the motion would collide: {contact.describe()}')
 
     def _check_driver_listens(self, name: str) -> None:
-        """RequestRefused while the driver does not subscribe to the arm's command topic (a command would be lost)."""
+        """RequestRefused while the driver does not take the arm's commands (a command would be lost)."""
+        if self.action_clients:
+            client = self.action_clients[name]
+            if not client.server_is_ready():
+                raise RequestRefused(f'the {self.spec.name} driver does not serve {self._action_name(name)}')
+            return
         publisher = self.pub_driver[name]
         if publisher.get_subscription_count() == 0:
             raise RequestRefused(f'the {self.spec.name} driver does not subscribe to {publisher.topic_name}')
 
+    def _action_name(self, name: str) -> str:
+        return self.spec.trajectory_action[0].format(arm=name)
+
     def _forward(self, name: str, times, positions, velocities=None, accelerations=None) -> None:
-        """A trajectory to the arm's joint_trajectory_controller, in its joint names."""
+        """A trajectory to the arm's joint_trajectory_controller, in its joint names, as a goal of its action."""
         arm = self.arms[name]
-        msg = trajectory_msg(arm.driver_joints, times, positions, velocities, accelerations)
+        client = self.action_clients[name]
+        goal = self.action_type.Goal(
+            trajectory=trajectory_msg(arm.driver_joints, times, positions, velocities, accelerations)
+        )
         with arm.lock:
-            arm.busy_until = self._now() + float(times[-1])
-        self.pub_driver[name].publish(msg)
+            future = arm.goal = client.send_goal_async(goal)
+        future.add_done_callback(lambda answered: self._on_goal_answer(name, answered))
+
+    @_guarded
+    def _on_goal_answer(self, name: str, future) -> None:
+        arm = self.arms[name]
+        handle: ClientGoalHandle = future.result()
+        with arm.lock:
+            current = arm.goal is future
+            if current:
+                arm.goal = handle if handle.accepted else None
+        if not handle.accepted:
+            if current:
+                self._reject(name, f'{self._action_name(name)} rejected the goal')
+            return
+        if not current:  # stopped while the goal was on its way
+            handle.cancel_goal_async()
+            return
+        handle.get_result_async().add_done_callback(lambda done: self._on_goal_result(name, handle, done))
+
+    @_guarded
+    def _on_goal_result(self, name: str, handle: ClientGoalHandle, future) -> None:
+        arm = self.arms[name]
+        with arm.lock:
+            current = arm.goal is handle
+            if current:
+                arm.goal = None
+        answer = future.result()
+        if answer.status not in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED) and current:
+            reason = f'error {answer.result.error_code}: {answer.result.error_string}'
+            self.get_logger().error(f'{name}: the controller ended the trajectory: {reason}')
+            self.pub_reject.publish(String(data=f'{name}: {reason}'))
 
     def _publish_set_point(self, name: str, q: np.ndarray) -> None:
         command = self.pub_driver[name].msg_type()
@@ -386,7 +437,7 @@ class DriverAdapterNode(Node):
         wall = time.monotonic()
         for name, arm in self.arms.items():
             with arm.lock:
-                moving = arm.stream is not None or arm.busy_until is not None
+                moving = arm.stream is not None or arm.goal is not None
                 fresh = state_is_fresh(arm.last_state, wall, self.state_timeout)
             if moving and not fresh:
                 self._stop(name, f'joint_states silent for more than {self.state_timeout:g} s')
@@ -397,24 +448,22 @@ class DriverAdapterNode(Node):
             self._stop(name, 'a node commanding the arm lost its liveliness (it died or hangs)')
 
     def _stop(self, name: str, why: str) -> None:
-        """Stop the arm's motion: no more set-points (the driver holds); a controller gets an empty trajectory."""
+        """Stop the arm's motion: no more set-points (the driver holds); a controller's goal is canceled."""
         arm = self.arms[name]
         with arm.lock:
-            was_moving = arm.stream is not None or (arm.busy_until is not None and arm.busy_until > self._now())
-            arm.stream, arm.busy_until = None, None
-        if self.spec.controller is not None and was_moving:
-            self.pub_driver[name].publish(JointTrajectory(joint_names=list(arm.driver_joints)))
+            goal, was_moving = arm.goal, arm.stream is not None or arm.goal is not None
+            arm.stream, arm.goal = None, None
+        # A goal still on its way is canceled when its answer comes (_on_goal_answer).
+        if isinstance(goal, ClientGoalHandle):
+            goal.cancel_goal_async()
         if was_moving:
             self.get_logger().warning(f'{name}: motion stopped: {why}; the driver holds')
 
     @_guarded
     def _publish_status(self) -> None:
-        now = self._now()
         for name, arm in self.arms.items():
             with arm.lock:
-                if arm.busy_until is not None and arm.busy_until <= now:
-                    arm.busy_until = None
-                done = arm.stream is None and arm.busy_until is None
+                done = arm.stream is None and arm.goal is None
             self.pub_status[name].publish(Bool(data=done))
 
     # --- services --------------------------------------------------------------------------

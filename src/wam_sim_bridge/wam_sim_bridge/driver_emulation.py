@@ -6,7 +6,11 @@ and serves its joint-move, home, gravity and hold services; the set-point follow
 streaming, and after the driver's command timeout of sim time without a command the arm holds
 where it is. The ros2_control cell has a joint_trajectory_controller per arm (its
 ``joint_trajectory`` topic; an empty trajectory stops and holds) and the controller manager's
-switch and list services; free drive is a deactivated controller. The 500 Hz command streams are
+switch and list services, and each controller's ``follow_joint_trajectory`` action (a goal is
+accepted while the controller is active and its joints are the arm's, aborted with INVALID_GOAL when
+the trajectory is refused, by a newer command or by a deactivation, canceled holding where the arm is,
+succeeded within the goal tolerance of its last point; no feedback is published); free drive is a
+deactivated controller. The 500 Hz command streams are
 taken on the bridge's ``sim_bridge_streams`` node (wam_cell_description.ros.node_main.streams_node):
 through the bridge's multi-threaded executor they fell behind on a loaded machine, and a set-point
 taken late ended a joint move that had started after it.
@@ -15,9 +19,11 @@ taken late ended a joint move that had started after it.
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
@@ -33,6 +39,7 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 STRICT = 2  # controller_manager_msgs/srv/SwitchController strictness
 JTC_TYPE = 'joint_trajectory_controller/JointTrajectoryController'
 BLOCKING_WALL_FACTOR = 10.0  # a blocking move's reply waits at most this x its duration (+5 s) of wall time
+GOAL_TOLERANCE = 0.01  # rad: geodude's controllers' goal tolerance (geodude_ros2_controllers.yaml)
 
 
 class DriverEmulation:
@@ -69,6 +76,23 @@ class DriverEmulation:
         if spec.controller is not None:
             self.controllers = {spec.controller.format(arm=arm): b for b, arm in enumerate(bridge.arm_names)}
             self.active = {name: True for name in self.controllers}
+            self.commands = [0] * len(bridge.arm_names)  # commands taken per arm: a newer one preempts a goal
+            # Per arm, one at a time: taking a command, a canceled goal's hold (which must not undo a newer one).
+            self.command_locks = [threading.Lock() for _ in bridge.arm_names]
+            action_name, action_type = spec.trajectory_action
+            self.action_type = interface_class(action_type)
+            self.action_servers = [
+                ActionServer(
+                    bridge,
+                    self.action_type,
+                    action_name.format(arm=arm),
+                    execute_callback=lambda goal, b=b: self._execute_goal(b, goal),
+                    goal_callback=lambda request, b=b: self._on_goal(b, request),
+                    cancel_callback=lambda _: CancelResponse.ACCEPT,
+                    callback_group=callback_group,
+                )
+                for b, arm in enumerate(bridge.arm_names)
+            ]
             for role, (name, type_name) in spec.services.items():
                 handler = getattr(self, f'_{role}')
                 bridge.create_service(
@@ -107,8 +131,8 @@ class DriverEmulation:
         except Exception as exc:  # noqa: BLE001
             self.bridge._reject(b, f'{self.spec.command}: {exc}')
 
-    def _wait_move(self, b: int, duration: float) -> None:
-        """Block the reply until the move has ended, as libbarrett's blocking moveTo does.
+    def _wait_move(self, b: int, duration: float, interrupted=lambda: False) -> bool:
+        """Block until the move has ended (as libbarrett's blocking moveTo does); True if interrupted() ended it.
 
         The physics takes the move at its next tick: first wait for it to start, then to end.
         """
@@ -117,7 +141,10 @@ class DriverEmulation:
         while not self.bridge.moving(b) and time.monotonic() < min(started, deadline):
             time.sleep(0.002)
         while self.bridge.moving(b) and time.monotonic() < deadline:
+            if interrupted():
+                return True
             time.sleep(0.01)
+        return False
 
     def _joint_move(self, b: int, request, response):
         values = request.joint_state.position if hasattr(request, 'joint_state') else request.joints
@@ -183,11 +210,62 @@ class DriverEmulation:
             # An inactive controller does not take the arm: it stays in free drive.
             self.bridge._reject(b, f'{name} is not active: trajectory dropped', hold=False)
             return
-        if len(msg.points) == 0:
-            self.bridge.hold(b)  # an empty trajectory stops the controller's motion
-            self.log.info(f'{name}: empty trajectory, holding')
-            return
-        self.bridge._on_trajectory(b, msg, expected_names=self.spec.arm_joint_names(arm))
+        with self.command_locks[b]:
+            self.commands[b] += 1
+            if len(msg.points) == 0:
+                self.bridge.hold(b)  # an empty trajectory stops the controller's motion
+                self.log.info(f'{name}: empty trajectory, holding')
+                return
+            self.bridge._on_trajectory(b, msg, expected_names=self.spec.arm_joint_names(arm))
+
+    def _on_goal(self, b: int, request) -> GoalResponse:
+        """The controller's admission of a goal: active, and the arm's joints."""
+        name = self.spec.controller.format(arm=self._arm(b))
+        joints = set(request.trajectory.joint_names)
+        if not self.active[name] or joints != set(self.spec.arm_joint_names(self._arm(b))):
+            self.log.error(f'{name}: goal rejected ({"inactive" if not self.active[name] else "not its joints"})')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _execute_goal(self, b: int, goal):
+        """Track the goal's trajectory to its end, a cancel, a newer command or a deactivation."""
+        result_type = self.action_type.Result
+        arm = self._arm(b)
+        name = self.spec.controller.format(arm=arm)
+        result = result_type()
+        with self.command_locks[b]:
+            self.commands[b] += 1
+            mine = self.commands[b]
+            try:
+                traj = self.bridge.track_command(b, goal.request.trajectory, self.spec.arm_joint_names(arm))
+            except Exception as exc:  # noqa: BLE001 - the controller's refusal is the goal's result
+                result.error_code, result.error_string = result_type.INVALID_GOAL, str(exc)
+                self.bridge._reject(b, f'{name}/follow_joint_trajectory: {exc}')
+                goal.abort()
+                return result
+        ended = lambda: goal.is_cancel_requested or self.commands[b] != mine or not self.active[name]  # noqa: E731
+        if self._wait_move(b, float(traj.times[-1]), ended):
+            with self.command_locks[b]:
+                superseded = self.commands[b] != mine or not self.active[name]
+                if not superseded:
+                    self.bridge.hold(b)
+            if not superseded:
+                goal.canceled()
+                result.error_string = 'canceled: holding'
+                return result
+            result.error_code = result_type.INVALID_GOAL
+            result.error_string = 'preempted by a newer command' if self.active[name] else f'{name} deactivated'
+            goal.abort()
+            return result
+        gap = float(np.max(np.abs(self.bridge.measured(b) - traj.positions[-1])))
+        if gap > GOAL_TOLERANCE:
+            result.error_code = result_type.GOAL_TOLERANCE_VIOLATED
+            result.error_string = f'{gap:.4f} rad from the last point (goal tolerance {GOAL_TOLERANCE} rad)'
+            goal.abort()
+            return result
+        result.error_code = result_type.SUCCESSFUL
+        goal.succeed()
+        return result
 
     def _switch_controller(self, b, request, response):
         activate = list(request.activate_controllers) + list(request.start_controllers)

@@ -354,16 +354,21 @@ class SimBridgeNode(Node):
         if hold:
             self._loop.send('hold', b)
 
+    def track_command(self, b: int, msg: JointTrajectory, expected_names=tuple(kin.JOINT_NAMES)):
+        """Validate one trajectory command (docs/design.md §11) and track it; TrajectoryRejected or RequestRefused."""
+        checked_command(msg, self.limits, 'joint_trajectory')
+        names, times, pos, vel, acc = trajectory_fields(msg)
+        q_now = self.measured(b)
+        traj = validate_trajectory(
+            names, times, pos, vel, acc, q_now, expected_names=expected_names, start_tolerance=self.start_tolerance
+        )
+        self._track(b, traj, q_now)
+        self.get_logger().info(f'{self.arm_names[b]}: tracking {len(times)} points over {traj.times[-1]:.3g} s')
+        return traj
+
     def _on_trajectory(self, b: int, msg: JointTrajectory, expected_names=tuple(kin.JOINT_NAMES)) -> None:
         try:
-            checked_command(msg, self.limits, 'joint_trajectory')
-            names, times, pos, vel, acc = trajectory_fields(msg)
-            q_now = self.measured(b)
-            traj = validate_trajectory(
-                names, times, pos, vel, acc, q_now, expected_names=expected_names, start_tolerance=self.start_tolerance
-            )
-            self._track(b, traj, q_now)
-            self.get_logger().info(f'{self.arm_names[b]}: tracking {len(times)} points over {traj.times[-1]:.3g} s')
+            self.track_command(b, msg, expected_names)
         except (TrajectoryRejected, RequestRefused) as exc:
             self._reject(b, str(exc))
         except Exception as exc:

@@ -53,6 +53,10 @@ def _spin_in_thread(node: Node, stop: threading.Event) -> tuple[Executor, thread
                 executor.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except Exception:
+            if node.context.ok():
+                raise
+            # SIGINT shut the context down under the wait: a clean stop.
 
     thread = threading.Thread(target=spin, name=node.get_name(), daemon=True)
     thread.start()
