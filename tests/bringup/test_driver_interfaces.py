@@ -138,7 +138,7 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     cell = processes.start('wam_bringup', 'cell', interface, *[a for s in sets for a in ('--set', s)])
     # The node killed in the safety stops, started now so that it is ready then.
     commander = processes.start_command(
-        [sys.executable, str(HERE / 'trajectory_commander.py'), 'left', '0', '-0.6', '12.0'], 'commander', stdin=True
+        [sys.executable, str(HERE / 'trajectory_commander.py'), 'left', '0', '-0.6', '30.0'], 'commander', stdin=True
     )
     logs = lambda: processes.log(bridge)[-3000:] + processes.log(cell)[-6000:]  # noqa: E731
     client = cell_client(('record', 'stop', 'learn'))
@@ -259,11 +259,16 @@ def _spin_for(seconds: float, spin) -> None:
 
 
 def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs) -> None:
-    """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal."""
-    assert wait_until(stopped, 10.0, spin), logs()
-    _spin_for(0.7, spin)  # the driver's own command timeout (0.5 s at most) then holds
-    before = arms.latest['left'].copy()
-    _spin_for(0.6, spin)
+    """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal.
+
+    Judged on the relayed states' stamps (sim time): on a loaded machine they reach the test late.
+    """
+    assert wait_until(stopped, 15.0, spin), logs()  # a dead commander's lease: 6 s
+    # The driver's own command timeout (0.5 s at most) then holds; 1.5 s also covers the relay's lag.
+    seen = arms.stamps['left']
+    assert wait_until(lambda: arms.stamps['left'] >= seen + 1.5, 30.0, spin), 'sim time stalled'
+    before, held_from = arms.latest['left'].copy(), arms.stamps['left']
+    assert wait_until(lambda: arms.stamps['left'] >= held_from + 0.6, 30.0, spin), 'sim time stalled'
     moved = float(np.max(np.abs(arms.latest['left'] - before)))
     progress = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
     assert moved < 2e-3 and progress < 0.6, f'moved {moved} rad in 0.6 s, {progress:.0%} of the way\n{logs()}'

@@ -170,7 +170,7 @@ class DriverAdapterNode(Node):
         lease = float(
             p(
                 'command_lease',
-                3.0,
+                8.0,
                 'liveliness lease (s) a joint_trajectory publisher must offer; lost = stop',
                 low=0.05,
                 high=60.0,

@@ -79,6 +79,7 @@ class DriverEmulation:
             self.commands = [0] * len(bridge.arm_names)  # commands taken per arm: a newer one preempts a goal
             # Per arm, one at a time: taking a command, a canceled goal's hold (which must not undo a newer one).
             self.command_locks = [threading.Lock() for _ in bridge.arm_names]
+            self.accepted: dict[bytes, int] = {}  # goal id -> the arm's command count when it was accepted
             action_name, action_type = spec.trajectory_action
             self.action_type = interface_class(action_type)
             self.action_servers = [
@@ -88,6 +89,7 @@ class DriverEmulation:
                     action_name.format(arm=arm),
                     execute_callback=lambda goal, b=b: self._execute_goal(b, goal),
                     goal_callback=lambda request, b=b: self._on_goal(b, request),
+                    handle_accepted_callback=lambda goal, b=b: self._on_accepted(b, goal),
                     cancel_callback=lambda _: CancelResponse.ACCEPT,
                     callback_group=callback_group,
                 )
@@ -227,6 +229,17 @@ class DriverEmulation:
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
+    def _on_accepted(self, b: int, goal) -> None:
+        """An accepted goal preempts the arm's running one at once, as the controller does, then executes.
+
+        At acceptance, not in the execute callback: those block executor threads until their motion
+        ends, and older goals must free theirs before the newer one can run.
+        """
+        with self.command_locks[b]:
+            self.commands[b] += 1
+            self.accepted[bytes(goal.goal_id.uuid)] = self.commands[b]
+        goal.execute()
+
     def _execute_goal(self, b: int, goal):
         """Track the goal's trajectory to its end, a cancel, a newer command or a deactivation."""
         result_type = self.action_type.Result
@@ -234,8 +247,11 @@ class DriverEmulation:
         name = self.spec.controller.format(arm=arm)
         result = result_type()
         with self.command_locks[b]:
-            self.commands[b] += 1
-            mine = self.commands[b]
+            mine = self.accepted.pop(bytes(goal.goal_id.uuid), None)
+            if mine != self.commands[b]:  # a newer command came before this goal ran
+                result.error_code, result.error_string = result_type.INVALID_GOAL, 'preempted by a newer command'
+                goal.abort()
+                return result
             try:
                 traj = self.bridge.track_command(b, goal.request.trajectory, self.spec.arm_joint_names(arm))
             except Exception as exc:  # noqa: BLE001 - the controller's refusal is the goal's result

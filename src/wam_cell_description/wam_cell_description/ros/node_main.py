@@ -43,24 +43,23 @@ def streams_node(owner: Node) -> Node:
     return streams
 
 
-def _spin_in_thread(node: Node, stop: threading.Event) -> tuple[Executor, threading.Thread]:
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
+def _spin_in_thread(executor: Executor, stop: threading.Event) -> threading.Thread:
+    """Spin ``executor`` in a daemon thread until ``stop`` is set or the context shuts down."""
 
     def spin() -> None:
         try:
-            while node.context.ok() and not stop.is_set():
+            while executor.context.ok() and not stop.is_set():
                 executor.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except Exception:
-            if node.context.ok():
+            if executor.context.ok():
                 raise
             # SIGINT shut the context down under the wait: a clean stop.
 
-    thread = threading.Thread(target=spin, name=node.get_name(), daemon=True)
+    thread = threading.Thread(target=spin, name='streams', daemon=True)
     thread.start()
-    return executor, thread
+    return thread
 
 
 def run_node(
@@ -76,7 +75,8 @@ def run_node(
     last message). Both exit 0. finished(node) ends the loop for a node with a job of its
     own; its exit_code attribute, if set, is the exit code. A ValueError while building the
     node (a bad parameter) is printed and exits 1; SIGINT while it is being built exits 0.
-    The node's :func:`streams_node` companions spin in threads of their own meanwhile.
+    The node's :func:`streams_node` companions spin meanwhile, on one single-threaded executor in a
+    thread of its own.
     """
     terminate = threading.Event()
     # rclpy's SIGINT handler shuts the context down, then calls the handler it found: this one,
@@ -87,12 +87,17 @@ def run_node(
     node = None
     code = 0
     executor = make_executor()
-    spinning: list[tuple[Executor, threading.Thread]] = []
+    # Built here, with the other, so that a SIGINT cannot land in the middle of building it.
+    streams_executor = SingleThreadedExecutor()
+    streams_thread = None
     stop_streams = threading.Event()
     try:
         node = make_node()
         executor.add_node(node)
-        spinning = [_spin_in_thread(streams, stop_streams) for streams in getattr(node, 'streams_nodes', [])]
+        for streams in getattr(node, 'streams_nodes', []):
+            streams_executor.add_node(streams)
+        if getattr(node, 'streams_nodes', []):
+            streams_thread = _spin_in_thread(streams_executor, stop_streams)
         while rclpy.ok() and not terminate.is_set() and not (finished is not None and finished(node)):
             executor.spin_once(timeout_sec=0.1)
         code = getattr(node, 'exit_code', None) or 0
@@ -110,9 +115,9 @@ def run_node(
         if node is not None:
             node.destroy_node()
         stop_streams.set()
-        for streams_executor, thread in spinning:
-            thread.join(2.0)
-            streams_executor.shutdown()
+        if streams_thread is not None:
+            streams_thread.join(2.0)
+        streams_executor.shutdown()
         for streams in getattr(node, 'streams_nodes', []):
             streams.destroy_node()
         rclpy.try_shutdown()

@@ -6,10 +6,12 @@ from rclpy.duration import Duration
 from rclpy.qos import HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 # The lease every publisher of the cell's joint_trajectory commands offers: the driver adapter
-# requests at most its command_lease (3 s by default) and stops a motion whose commanding node
-# has not asserted its liveliness for that long (a crash, SIGKILL, a hang). 0.5 s was too short:
-# under two CPU hogs a live learner missed it and its rollouts were stopped mid-motion.
-COMMAND_LEASE = 2.0
+# requests at most its command_lease (8 s by default) and stops a motion whose commanding node
+# has not asserted its liveliness for that long (a crash, SIGKILL, a hang). The middleware asserts
+# an automatic liveliness every 2/3 of the lease (rmw_fastrtps), so a live node has a third of it to
+# spare: with 0.5 s and with 2 s, a live learner under two CPU hogs missed it and its rollouts were
+# stopped mid-motion. A dead commander's motion stops within 6 s.
+COMMAND_LEASE = 6.0
 
 
 def command_qos(lease: float = COMMAND_LEASE) -> QoSProfile:
