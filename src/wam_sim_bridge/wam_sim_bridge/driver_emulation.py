@@ -10,7 +10,7 @@ switch and list services, and each controller's ``follow_joint_trajectory`` acti
 accepted while the controller is active and its joints are the arm's, aborted with INVALID_GOAL when
 the trajectory is refused, by a newer command or by a deactivation, canceled holding where the arm is,
 succeeded within the goal tolerance of its last point; no feedback is published); free drive is a
-deactivated controller. The 500 Hz command streams are
+deactivated controller. The command streams and topics are
 taken on the bridge's ``sim_bridge_streams`` node (wam_cell_description.ros.node_main.streams_node):
 through the bridge's multi-threaded executor they fell behind on a loaded machine, and a set-point
 taken late ended a joint move that had started after it.
@@ -24,7 +24,6 @@ import time
 
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import JointTrajectory
 
@@ -51,12 +50,11 @@ class DriverEmulation:
         resolve = lambda arm, name: spec.resolve(arm, name, namespaces)  # noqa: E731
         for b, arm in enumerate(bridge.arm_names):
             if spec.controller is not None:
-                bridge.create_subscription(
+                streams.create_subscription(
                     JointTrajectory,
                     resolve(arm, spec.command),
                     lambda m, b=b: self._on_controller_trajectory(b, m),
                     COMMAND_QOS,
-                    callback_group=MutuallyExclusiveCallbackGroup(),  # an arm's commands in the order sent
                 )
                 continue
             streams.create_subscription(
