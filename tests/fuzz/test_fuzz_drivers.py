@@ -22,7 +22,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 from ros_harness import ProcessGroup
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
 
@@ -57,6 +57,7 @@ class DriverCell:
     count: object
     positions: dict = field(default_factory=dict)
     stamps: dict = field(default_factory=dict)  # sim time of each arm's latest joint_states
+    done: dict = field(default_factory=dict)  # each arm's latest move_is_done from the adapter
     rejections: list = field(default_factory=list)
 
     def sim_wait(self, seconds: float) -> None:
@@ -76,12 +77,17 @@ class DriverCell:
         self.wait_until(lambda: False, seconds)
 
     def at_rest(self) -> dict:
-        """Both arms' positions once they have settled (under 0.2 mrad in 0.1 s)."""
+        """Both arms' positions once they have settled (under 0.2 mrad in 0.1 s) and the adapter moves neither.
+
+        A joint move to where an arm stands leaves it still while the adapter's motion runs: a command
+        sent then would end that motion, and the adapter would report it.
+        """
         deadline = time.monotonic() + 15.0
         while True:
             before = {arm: self.positions[arm].copy() for arm in ARMS}
             self.spin_for(0.1)
-            if all(np.max(np.abs(self.positions[arm] - before[arm])) < 2e-4 for arm in ARMS):
+            settled = all(np.max(np.abs(self.positions[arm] - before[arm])) < 2e-4 for arm in ARMS)
+            if settled and all(self.done.get(arm) for arm in ARMS):
                 return before
             assert time.monotonic() < deadline, 'an arm did not settle'
 
@@ -135,6 +141,9 @@ def driver_cell(request, tmp_path_factory, fuzz_counts):
             cell.stamps[arm] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
         node.create_subscription(JointState, driver.topic(arm, driver.JOINT_STATES), on_state, 10)
+        node.create_subscription(
+            Bool, driver.topic(arm, driver.MOVE_IS_DONE), lambda m, arm=arm: cell.done.__setitem__(arm, m.data), 10
+        )
     for topic in ('/sim_bridge/rejections', '/driver_adapter/rejections'):
         node.create_subscription(String, topic, lambda m: cell.rejections.append(m.data), 100)
     cell.trajectories = {
