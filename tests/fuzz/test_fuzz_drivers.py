@@ -168,6 +168,8 @@ def driver_cell(request, tmp_path_factory, fuzz_counts):
         logs = lambda: '\n'.join(group.log(p)[-2000:] for p in procs.values())  # noqa: E731
         assert cell.wait_until(lambda: len(cell.positions) == 2, 60.0), logs()
         assert cell.wait_until(lambda: all(p.get_subscription_count() > 0 for p in cell.trajectories.values()), 30.0)
+        # The driver's own command topics too: a command published before its reader is matched is lost.
+        assert cell.wait_until(lambda: all(p.get_subscription_count() > 0 for p in cell.driver_command.values()), 30.0)
         for arm in ARMS:  # ready: the adapter serves a joint move through the driver (it matched the driver)
             assert cell.wait_until(lambda arm=arm: _ready(cell, arm), 30.0), logs()
         yield cell

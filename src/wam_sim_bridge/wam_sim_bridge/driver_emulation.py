@@ -254,7 +254,8 @@ class DriverEmulation:
                 traj = self.bridge.track_command(b, goal.request.trajectory, self.spec.arm_joint_names(arm))
             except Exception as exc:  # noqa: BLE001 - the controller's refusal is the goal's result
                 result.error_code, result.error_string = result_type.INVALID_GOAL, str(exc)
-                self.bridge._reject(b, f'{name}/follow_joint_trajectory: {exc}')
+                # The arm keeps its reference, as under a controller that never took the goal.
+                self.bridge._reject(b, f'{name}/follow_joint_trajectory: {exc}', hold=False)
                 goal.abort()
                 return result
         ended = lambda: goal.is_cancel_requested or self.commands[b] != mine or not self.active[name]  # noqa: E731
