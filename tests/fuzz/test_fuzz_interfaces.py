@@ -10,6 +10,7 @@ should.
 
 from __future__ import annotations
 
+import collections
 import functools
 import hashlib
 import itertools
@@ -110,6 +111,7 @@ class FuzzCell:
     positions: dict = field(default_factory=dict)
     stamps: dict = field(default_factory=dict)
     done: dict = field(default_factory=dict)
+    starts: collections.Counter = field(default_factory=collections.Counter)  # arm -> moves begun (done fell)
     rejections: list = field(default_factory=list)
     fresh: itertools.count = field(default_factory=itertools.count)
 
@@ -244,6 +246,8 @@ def cell(tmp_path_factory, fuzz_counts):
             fuzz.stamps[arm] = stamp_seconds(msg.header.stamp)  # sim time: the bridge stamps its ticks
 
         def on_done(msg, arm=arm):
+            if fuzz.done.get(arm) and not msg.data:
+                fuzz.starts[arm] += 1
             fuzz.done[arm] = msg.data
 
         node.create_subscription(JointState, STATE_TOPICS[arm], on_state, 10)
@@ -632,10 +636,15 @@ def test_joint_trajectory(cell, arm, kind, delta):
     arms_before = cell.arms_at_rest()
     seen = len(cell.rejections)
     command, target = _live_command(kind, arms_before[arm], delta)
+    starts = cell.starts[arm]
     cell.publishers[arm].publish(command)
     interface = f'{arm}/wam/joint_trajectory'
     if target is not None:
-        arrived = lambda: cell.done[arm] and np.max(np.abs(cell.positions[arm] - target)) < 0.02  # noqa: E731
+        # A done of the move before would pass for this one's end while it has not begun (a 'late' one
+        # waits 0.2 s): the next example then saw the arm move. Its end follows its own start.
+        arrived = lambda: (  # noqa: E731
+            cell.starts[arm] > starts and cell.done[arm] and np.max(np.abs(cell.positions[arm] - target)) < 0.02
+        )
         assert cell.client.wait_until(lambda: arrived() or len(cell.rejections) > seen, 10.0), 'not followed'
         assert len(cell.rejections) == seen, cell.rejections[seen:]
         cell.count(interface, True)
@@ -701,6 +710,7 @@ def _teacher_path(kind: str, now: float, start: np.ndarray) -> PathMsg:
 def test_teacher_path_and_wrench(cell, arm, kind, force):
     """The teaching hand: a valid path pulls the flange along it; a bad path or wrench moves nothing."""
     arms_before = cell.arms_at_rest()
+    seen = len(cell.rejections)
     base = Cell().base(arm)
     flange = flange_positions(arms_before[arm], base=base)
     interface = f'{arm}/wam/teacher_{"wrench" if kind.endswith("wrench") else "path"}'
@@ -721,6 +731,7 @@ def test_teacher_path_and_wrench(cell, arm, kind, force):
             _back_home(cell, arm)
         else:
             cell.count(interface, False)
+            _teaching_input_refused(cell, arm, seen, ANSWER_BOUND)
             cell.spin_for(0.5)
             cell.unchanged(arms_before)
         cell.alive()
@@ -737,9 +748,20 @@ def test_teacher_path_and_wrench(cell, arm, kind, force):
         _back_home(cell, arm)
     else:
         cell.count(interface, kind == 'empty_path')
+        if kind != 'empty_path':  # an empty path is the hand letting go
+            _teaching_input_refused(cell, arm, seen, ANSWER_BOUND + PER_POINT * len(path.poses))
         cell.spin_for(0.8)  # past the path's start and end
         cell.unchanged(arms_before)
     cell.alive()
+
+
+def _teaching_input_refused(cell: FuzzCell, arm: str, seen: int, bound: float) -> None:
+    """The bridge reports the dropped path or wrench within ``bound``.
+
+    Waiting for it also keeps the next example's path from queueing behind this one's conversion.
+    """
+    refused = lambda: any(r.startswith(f'{arm}: ') and 'teacher' in r for r in cell.rejections[seen:])  # noqa: E731
+    assert cell.client.wait_until(refused, bound), f'no rejection of the {arm} teaching input in {bound:g} s'
 
 
 DRIVER_ACTIONS = [

@@ -28,6 +28,21 @@ defaults:
   center_forcing: false       # (44) centring before the SVD; thesis code: off
   wmlps_beta: 1.0             # WMLPS d_k = exp(beta (R_k - max R)), thesis exp(R_k)
   symmetry_tolerance: 0.01    # m RMS: variety fit accepted for symmetric learning
+  reuse: false                # re-use the previous update's rollouts by importance weights (docs/design.md §5.4)
+  min_ess: 0.25               # ... only while their effective sample size is >= this fraction of them
+  explained_variance: 0.0     # > 0: adaptive coordination matrix (docs/design.md §6.2); 0: the thesis's fixed r
+  sigma0_sq_adaptive: 5000.0  # Sigma_0 of the adaptive coordination matrix (it starts on every joint)
+  pibb_eliteness: 10.0        # PI^BB h (Stulp & Sigaud 2013: 10)
+  pibb_decay: 0.9             # PI^BB exploration decay per update (Sigma <- decay Sigma)
+
+# The robot regime (docs/design.md §12.2): a real arm's budget, at most 240 rollouts. Fields here
+# replace the defaults above (a task's own `regimes.robot` block replaces these in turn).
+regimes:
+  robot:
+    rollouts_per_update: 12   # K of the published two-WAM experiment (T-RO 2018): 15 x 12
+    num_updates: 20
+    reuse: true
+    explained_variance: 0.9
 
 tasks:
   via_point:

@@ -21,7 +21,7 @@ service replies instead (driver_emulation.py, docs/drivers.md), each WAM arm in 
 ``driver_namespaces`` entry; the teaching hand's topics stay in ``/<arm>/wam``.
 Node-wide: ``/sim_bridge/execute_rollouts`` (wam_learning_msgs/srv/ExecuteRollouts), rejection
 reasons on ``/sim_bridge/rejections`` (std_msgs/String "<arm>: <reason>", reliable, transient
-local, depth 50) and ``/clock`` (at clock_rate) when use_sim_clock is true.
+local, depth 50: refused commands and dropped teacher paths and wrenches) and ``/clock`` (at clock_rate) when use_sim_clock is true.
 
 QoS: joint_states and pose are reliable, keep-last with 2 s of history (so a reliable reader
 that was descheduled for a while still gets its repairs; a reader on default QoS matches), the
@@ -410,12 +410,18 @@ class SimBridgeNode(Node):
             times, points = checked_path(msg, self.limits)
             self._loop.send('hand_path', b, HandPath(times, points, self.dt) if len(times) else None)
         except ValueError as exc:
-            self.get_logger().warn(f'{self.arm_names[b]}: teacher path dropped: {exc}')
+            self._drop_teaching_input(b, f'teacher path dropped: {exc}')
+
+    def _drop_teaching_input(self, b: int, reason: str) -> None:
+        """Log and publish a refused teaching-hand message; the arm keeps what it was doing."""
+        arm = self.arm_names[b]
+        self.get_logger().warn(f'{arm}: {reason}')
+        self.pub_reject.publish(String(data=f'{arm}: {reason}'))
 
     def _on_wrench(self, b: int, msg: WrenchStamped) -> None:
         f = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z], float)
         if not np.all(np.isfinite(f)):
-            self.get_logger().warn(f'{self.arm_names[b]}: non-finite teacher wrench dropped')
+            self._drop_teaching_input(b, 'non-finite teacher wrench dropped')
             return
         norm = float(np.linalg.norm(f))
         if norm > self.max_force:

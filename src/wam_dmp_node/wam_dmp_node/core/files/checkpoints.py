@@ -18,10 +18,12 @@ def save_checkpoint(episode: Episode, path: str | Path) -> Path:
     path = Path(path)
     state = episode.state_dict()
     arrays = {'mean': state['mean'], 'cov': state['cov']}
-    if state['omega'] is not None:
-        arrays['omega'] = state['omega']
-    if state['batch'] is not None:
-        arrays.update({f'batch/{key}': state['batch'][key] for key in BATCH_FIELDS})
+    for key in ('omega', 'anchor'):
+        if state[key] is not None:
+            arrays[key] = state[key]
+    for key in ('batch', 'previous'):
+        if state[key] is not None:
+            arrays.update({f'{key}/{field}': state[key][field] for field in BATCH_FIELDS})
     for arm, demo in state['demonstrations'].items():
         for key in DEMO_KEYS:
             arrays[f'demo/{arm}/{key}'] = demo[key]
@@ -42,13 +44,19 @@ def load_checkpoint(path: str | Path) -> Episode:
             arm: {key: data[f'demo/{arm}/{key}'] for key in DEMO_KEYS} | {'joint_names': names}
             for arm, names in meta['joint_names'].items()
         }
-        has_batch = all(f'batch/{key}' in data.files for key in BATCH_FIELDS)
+        batches = {
+            key: {field: data[f'{key}/{field}'] for field in BATCH_FIELDS}
+            if all(f'{key}/{field}' in data.files for field in BATCH_FIELDS)
+            else None
+            for key in ('batch', 'previous')
+        }
         state = {
             **{k: meta.get(k) for k in META_KEYS},
             'demonstrations': demos,
             'mean': data['mean'],
             'cov': data['cov'],
             'omega': data['omega'] if 'omega' in data.files else None,
-            'batch': {key: data[f'batch/{key}'] for key in BATCH_FIELDS} if has_batch else None,
+            'anchor': data['anchor'] if 'anchor' in data.files else None,
+            **batches,
         }
     return Episode.from_state(state)

@@ -100,6 +100,42 @@ def reestimate(
     return _principal_directions(fw, latent_dims, center, ref)
 
 
+def deviation_directions(
+    deviations: np.ndarray, weights: np.ndarray, explained_variance: float, max_dims: int | None = None
+) -> np.ndarray:
+    """Omega (d, r) of the adaptive coordination matrix (docs/design.md §6.2).
+
+    The eigenvectors of G = Σ_k d_k Σ_t δ_k(t) δ_k(t)ᵀ / Σ_k d_k, δ_k(t) the forcing of rollout k
+    minus the forcing of the policy mean (K, Nt, d): the joint-space directions along which the
+    rollouts that the update favours departed from the mean. r is the fewest leading directions
+    that explain ``explained_variance`` of G's trace (at most ``max_dims``). Eigenvector signs
+    are fixed as in (44); the span is what matters.
+    """
+    f = np.asarray(deviations, dtype=float)
+    d = np.asarray(weights, dtype=float)
+    if f.ndim != 3 or d.shape != (f.shape[0],):
+        raise ValueError(f'deviations (K, Nt, d) and weights (K,) mismatch: {f.shape}, {d.shape}')
+    if not np.all(np.isfinite(f)) or not np.all(np.isfinite(d)) or np.any(d < 0.0) or d.sum() <= 0.0:
+        raise ValueError('deviations must be finite and weights finite, non-negative and not all zero')
+    if not 0.0 < explained_variance <= 1.0:
+        raise ValueError(f'explained_variance must be in (0, 1], got {explained_variance}')
+    dofs = f.shape[2]
+    limit = dofs if max_dims is None else int(max_dims)
+    if not 1 <= limit <= dofs:
+        raise ValueError(f'max_dims must be in [1, {dofs}], got {max_dims}')
+    gram = np.einsum('k,kti,ktj->ij', d / d.sum(), f, f)
+    values, vectors = np.linalg.eigh(0.5 * (gram + gram.T))
+    values, vectors = np.maximum(values[::-1], 0.0), vectors[:, ::-1]
+    total = values.sum()
+    if total <= 0.0:
+        r = 1
+    else:
+        r = int(np.searchsorted(np.cumsum(values) / total, explained_variance - 1e-12) + 1)
+    u = vectors[:, : min(r, limit)]
+    pivots = u[np.argmax(np.abs(u), axis=0), np.arange(u.shape[1])]
+    return u * np.where(pivots < 0.0, -1.0, 1.0)
+
+
 def projection_matrix(omega_old: np.ndarray, omega_new: np.ndarray, num_basis: int) -> np.ndarray:
     """M = (Ω̂ᵀ Ω) ⊗ I_Nf, new → old latent weights (docs/design.md §6; exact for orthonormal Ω̂)."""
     omega_old, omega_new = _check_omega(omega_old), _check_omega(omega_new)

@@ -10,7 +10,8 @@ import numpy as np
 
 from wam_dmp_node.core.learning.tasks import ARMS, Task
 
-ALGORITHMS = ('reps', 'wmlps')
+ALGORITHMS = ('reps', 'wmlps', 'pi-bb', 'cma-es')
+REGIMES = ('thesis', 'robot')
 REDUCTIONS = ('none', 'coordination', 'symmetry')
 ARM_DOFS = 7
 
@@ -23,6 +24,12 @@ class EpisodeConfig:
     the default, since zero / False are meaningful values for them (sigma_f_sq
     = 0 is the thesis code without Sigma_f). sigma0_sq is the initial variance
     of the searched weights: full or latent default depending on reduction.
+
+    regime picks the defaults block: ``thesis`` (the task's, K = 72-75 rollouts per update) or
+    ``robot`` (config/tasks.yaml `regimes.robot`: few rollouts, the previous update's re-used).
+    explained_variance > 0 makes the coordination matrix adaptive (docs/design.md §6.2): r and
+    Omega from the rewarded deviations each update, at most max_latent_dims (0: every joint);
+    0 keeps the thesis form with latent_dims fixed. reuse / explained_variance None: the regime's default.
     """
 
     task: str = 'via_point'
@@ -41,6 +48,13 @@ class EpisodeConfig:
     wmlps_beta: float = 0.0
     leader: str = 'left'
     seed: int = 0
+    regime: str = 'thesis'
+    reuse: bool | None = None
+    min_ess: float = 0.0
+    explained_variance: float | None = None
+    max_latent_dims: int = 0
+    pibb_eliteness: float = 0.0
+    pibb_decay: float = 0.0
     task_params: Mapping[str, Any] = field(default_factory=dict)
 
     def resolve(self, task: Task) -> 'EpisodeConfig':
@@ -49,17 +63,21 @@ class EpisodeConfig:
             raise ValueError(f'unknown algorithm {self.algorithm!r}; choose one of {", ".join(ALGORITHMS)}')
         if self.reduction not in REDUCTIONS:
             raise ValueError(f'unknown reduction {self.reduction!r}; choose one of {", ".join(REDUCTIONS)}')
+        if self.regime not in REGIMES:
+            raise ValueError(f'unknown regime {self.regime!r}; choose one of {", ".join(REGIMES)}')
+        if self.algorithm == 'cma-es' and self.reduction != 'none':
+            raise ValueError("cma-es searches the full weights: use reduction 'none'")
         if self.leader not in ARMS:
             raise ValueError(f'leader must be one of {ARMS}, got {self.leader!r}')
-        for name in ('latent_dims', 'num_updates', 'rollouts_per_update', 'num_basis', 'seed'):
+        for name in ('latent_dims', 'num_updates', 'rollouts_per_update', 'num_basis', 'seed', 'max_latent_dims'):
             value = getattr(self, name)
             if int(value) != value or value < 0:
                 raise ValueError(f'{name} must be a non-negative integer, got {value!r}')
-        for name in ('epsilon', 'sigma0_sq', 'wmlps_beta'):
+        for name in ('epsilon', 'sigma0_sq', 'wmlps_beta', 'min_ess', 'pibb_eliteness', 'pibb_decay'):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f'{name} must be finite and >= 0 (0 = task default), got {value!r}')
-        d = task.defaults
+        d = task.defaults if self.regime == 'thesis' else task.robot_defaults
         if self.reduction == 'symmetry':
             if task.arms != ARMS:
                 raise ValueError(f'symmetric learning needs a two-arm task; {task.name!r} uses {task.arms}')
@@ -70,7 +88,17 @@ class EpisodeConfig:
         if self.reduction != 'none' and latent > dofs:
             raise ValueError(f'latent_dims {latent} exceeds the {dofs} learned joints of {task.name!r}')
         full = self.reduction == 'none'
-        sigma0 = self.sigma0_sq or (d.sigma0_sq_full if full else d.sigma0_sq_latent)
+        explained = float(d.explained_variance if self.explained_variance is None else self.explained_variance)
+        if not 0.0 <= explained <= 1.0:
+            raise ValueError(f'explained_variance must be in [0, 1] (0 = fixed latent_dims), got {explained}')
+        adaptive = not full and explained > 0.0
+        max_latent = int(self.max_latent_dims or dofs) if adaptive else 0
+        if max_latent > dofs:
+            raise ValueError(f'max_latent_dims {max_latent} exceeds the {dofs} learned joints of {task.name!r}')
+        if full:
+            sigma0 = self.sigma0_sq or d.sigma0_sq_full
+        else:
+            sigma0 = self.sigma0_sq or (d.sigma0_sq_adaptive if adaptive else d.sigma0_sq_latent)
         resolved = dataclasses.replace(
             self,
             latent_dims=latent,
@@ -84,6 +112,12 @@ class EpisodeConfig:
             regularization=float(d.regularization if self.regularization is None else self.regularization),
             center_forcing=bool(d.center_forcing if self.center_forcing is None else self.center_forcing),
             wmlps_beta=float(self.wmlps_beta or d.wmlps_beta),
+            reuse=bool(d.reuse if self.reuse is None else self.reuse),
+            min_ess=float(self.min_ess or d.min_ess),
+            explained_variance=explained if not full else 0.0,
+            max_latent_dims=max_latent,
+            pibb_eliteness=float(self.pibb_eliteness or d.pibb_eliteness),
+            pibb_decay=float(self.pibb_decay or d.pibb_decay),
             # tuples as lists, so a configuration equals its JSON round trip (checkpoints)
             task_params={k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()},
         )
@@ -91,6 +125,8 @@ class EpisodeConfig:
             raise ValueError(f'rollouts_per_update must be >= 2, got {resolved.rollouts_per_update}')
         if resolved.sigma_f_sq < 0 or not 0 < resolved.sigma_f_decay <= 1:
             raise ValueError('sigma_f_sq must be >= 0 and sigma_f_decay in (0, 1]')
+        if resolved.min_ess > 1.0 or resolved.pibb_decay > 1.0:
+            raise ValueError('min_ess and pibb_decay must be in (0, 1]')
         if resolved.regularization < 0:
             raise ValueError(f'regularization must be >= 0, got {resolved.regularization}')
         return resolved
@@ -102,9 +138,16 @@ class EpisodeConfig:
         return out
 
     @property
+    def adaptive(self) -> bool:
+        """Whether the coordination matrix adapts its r and Omega (a resolved configuration)."""
+        return self.reduction != 'none' and bool(self.explained_variance)
+
+    @property
     def method(self) -> str:
-        """Short label, e.g. 'reps+coordination(r=2)'."""
+        """Short label, e.g. 'reps+coordination(r=2)' or 'pi-bb+coordination(ev=0.9)'."""
         label = self.algorithm if self.reduction == 'none' else f'{self.algorithm}+{self.reduction}'
+        if self.adaptive:
+            return f'{label}(ev={self.explained_variance:g})'
         return f'{label}(r={self.latent_dims})' if self.latent_dims else label
 
 

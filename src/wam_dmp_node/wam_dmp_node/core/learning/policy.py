@@ -43,28 +43,46 @@ def _weight_stats(valid_weights: np.ndarray) -> tuple[float, float]:
     return float(np.sum(p * np.log(valid_weights.size * p))), float(1.0 / np.sum(p**2))
 
 
-def reps_dual(eta: float, normalized_rewards: np.ndarray, epsilon: float) -> tuple[float, float]:
-    """g(η) of thesis (6) in log-sum-exp form and its derivative g'(η) = ε − KL(p_η ‖ uniform)."""
+def reps_dual(
+    eta: float, normalized_rewards: np.ndarray, epsilon: float, log_base: np.ndarray | None = None
+) -> tuple[float, float]:
+    """g(η) of thesis (6) in log-sum-exp form and its derivative g'(η) = ε − KL(p_η ‖ q).
+
+    q is the distribution the rollouts stand for: uniform, or the self-normalized importance
+    weights exp(log_base) of re-used rollouts (docs/design.md §5.4), g(η) = εη + η log Σ q_k e^{R_k/η}.
+    """
     a = normalized_rewards - normalized_rewards.max()
-    n = a.size
-    lse = logsumexp(a / eta) - np.log(n)
+    log_q = np.full(a.size, -np.log(a.size)) if log_base is None else log_base - logsumexp(log_base)
+    lse = logsumexp(a / eta + log_q)
     g = epsilon * eta + eta * lse + normalized_rewards.max()
-    p = softmax(a / eta)
+    p = softmax(a / eta + log_q)
     return float(g), float(epsilon + lse - np.dot(p, a) / eta)
+
+
+def _base_weights(base: np.ndarray | None, size: int) -> np.ndarray:
+    """Importance weights q_k ≥ 0 of the rollouts (ones when none are re-used)."""
+    if base is None:
+        return np.ones(size)
+    q = np.asarray(base, dtype=float)
+    if q.shape != (size,) or not np.all(np.isfinite(q)) or np.any(q < 0.0):
+        raise ValueError(f'base weights must be {size} finite non-negative values')
+    return q
 
 
 def reps_weights(
     rewards: np.ndarray,
     epsilon: float = 0.5,
     eta_bounds: tuple[float, float] = (5e-4, 100.0),
+    base: np.ndarray | None = None,
 ) -> tuple[np.ndarray, UpdateInfo]:
-    """REPS rollout weights d_k = exp((R'_k − max R')/η*) (docs/design.md §5.1, thesis (6)).
+    """REPS rollout weights d_k = q_k exp((R'_k − max R')/η*) (docs/design.md §5.1, 5.4, thesis (6)).
 
     Rewards are rescaled to [0, 1]; η* minimizes the convex dual g on
-    `eta_bounds`. Since g'(η) = ε − KL(p_η ‖ uniform) is increasing, η* is the
+    `eta_bounds`. Since g'(η) = ε − KL(p_η ‖ q) is increasing, η* is the
     bracketed root of g' (Brent), or the bound where g' does not change sign.
-    Rejected (non-finite) rollouts get weight 0; identical rewards give
-    uniform weights with η reported at the upper bound.
+    q is uniform, or ``base``: the importance weights of re-used rollouts.
+    Rejected (non-finite) rollouts and those with q_k = 0 get weight 0;
+    identical rewards give the weights q with η reported at the upper bound.
     """
     if not np.isfinite(epsilon) or epsilon <= 0.0:
         raise ValueError(f'epsilon must be positive, got {epsilon}')
@@ -72,19 +90,22 @@ def reps_weights(
     if not (0.0 < lo < hi < np.inf):
         raise ValueError(f'eta_bounds must satisfy 0 < lo < hi < inf, got {eta_bounds}')
     r, valid, rejected = _split_rewards(rewards)
+    q = _base_weights(base, r.size)
+    valid &= q > 0.0
     weights = np.zeros(r.size)
     num_valid = int(valid.sum())
     if num_valid == 0:
         return weights, UpdateInfo(float('nan'), 0.0, 0.0, False, 0, rejected)
-    rv = r[valid]
+    rv, log_q = r[valid], np.log(q[valid])
     spread = rv.max() - rv.min()
     if spread <= 0.0:
-        weights[valid] = 1.0
-        return weights, UpdateInfo(hi, 0.0, float(num_valid), False, num_valid, rejected)
+        weights[valid] = q[valid]
+        kl, ess = _weight_stats(weights[valid])
+        return weights, UpdateInfo(hi, kl, ess, False, num_valid, rejected)
     rn = (rv - rv.min()) / spread
 
     def slope(eta: float) -> float:
-        return reps_dual(eta, rn, epsilon)[1]
+        return reps_dual(eta, rn, epsilon, log_q)[1]
 
     if slope(lo) >= 0.0:
         eta = lo
@@ -92,23 +113,72 @@ def reps_weights(
         eta = hi
     else:
         eta = brentq(slope, lo, hi, xtol=1e-14, rtol=1e-12, maxiter=200)
-    weights[valid] = np.exp((rn - rn.max()) / eta)
+    log_w = (rn - rn.max()) / eta + log_q
+    weights[valid] = np.exp(log_w - log_w.max())
     kl, ess = _weight_stats(weights[valid])
     return weights, UpdateInfo(float(eta), kl, ess, eta in (lo, hi), num_valid, rejected)
 
 
-def wmlps_weights(rewards: np.ndarray, beta: float = 1.0) -> tuple[np.ndarray, UpdateInfo]:
-    """WMLPS weights d_k = exp(β(R_k − max R)) (docs/design.md §5.2; β = 1 is the thesis's exp(R_k))."""
+def wmlps_weights(
+    rewards: np.ndarray, beta: float = 1.0, base: np.ndarray | None = None
+) -> tuple[np.ndarray, UpdateInfo]:
+    """WMLPS weights d_k = q_k exp(β(R_k − max R)) (docs/design.md §5.2; β = 1 is the thesis's exp(R_k)).
+
+    q as in `reps_weights`: ones, or the importance weights of re-used rollouts (§5.4).
+    """
     if not np.isfinite(beta) or beta <= 0.0:
         raise ValueError(f'beta must be positive, got {beta}')
+    return _exponential_weights(rewards, beta, 1.0 / beta, base, rescale=False)
+
+
+def pibb_weights(
+    rewards: np.ndarray, eliteness: float = 10.0, base: np.ndarray | None = None
+) -> tuple[np.ndarray, UpdateInfo]:
+    """PI^BB weights d_k = q_k exp(h (R_k − max R)/(max R − min R)) (Stulp & Sigaud 2013; docs/design.md §5.5).
+
+    h, the eliteness, sets how much the best rollouts dominate; identical rewards give the weights q.
+    """
+    if not np.isfinite(eliteness) or eliteness <= 0.0:
+        raise ValueError(f'eliteness must be positive, got {eliteness}')
+    return _exponential_weights(rewards, eliteness, 1.0 / eliteness, base, rescale=True)
+
+
+def _exponential_weights(
+    rewards: np.ndarray, gain: float, eta: float, base: np.ndarray | None, rescale: bool
+) -> tuple[np.ndarray, UpdateInfo]:
+    """d_k = q_k exp(gain (R_k − max R)), R rescaled to [0, 1] first if ``rescale``."""
     r, valid, rejected = _split_rewards(rewards)
+    q = _base_weights(base, r.size)
+    valid &= q > 0.0
     weights = np.zeros(r.size)
     num_valid = int(valid.sum())
     if num_valid == 0:
-        return weights, UpdateInfo(1.0 / beta, 0.0, 0.0, False, 0, rejected)
-    weights[valid] = np.exp(beta * (r[valid] - r[valid].max()))
+        return weights, UpdateInfo(eta, 0.0, 0.0, False, 0, rejected)
+    rv = r[valid]
+    spread = rv.max() - rv.min()
+    if rescale:
+        rv = (rv - rv.min()) / spread if spread > 0.0 else np.zeros_like(rv)
+    log_w = gain * (rv - rv.max()) + np.log(q[valid])
+    weights[valid] = np.exp(log_w - log_w.max())
     kl, ess = _weight_stats(weights[valid])
-    return weights, UpdateInfo(1.0 / beta, kl, ess, False, num_valid, rejected)
+    return weights, UpdateInfo(eta, kl, ess, False, num_valid, rejected)
+
+
+def importance_weights(log_target: np.ndarray, log_proposal: np.ndarray, min_ess: float) -> np.ndarray | None:
+    """q_k = min(1, p_new(θ_k)/p_old(θ_k)) of re-used rollouts, or None when their ESS is below ``min_ess`` × K.
+
+    (docs/design.md §5.4.) Truncated at 1, an old rollout never counts for more than a new one
+    (truncated importance sampling, Ionides 2008); the floor on the effective sample size
+    (Σq)²/Σq² keeps an update from resting on one or two old rollouts the policy has left.
+    """
+    log_q = np.asarray(log_target, dtype=float) - np.asarray(log_proposal, dtype=float)
+    if log_q.ndim != 1 or log_q.size == 0 or not np.all(np.isfinite(log_q)):
+        return None
+    q = np.exp(np.minimum(log_q, 0.0))
+    if not q.any():
+        return None
+    ess = q.sum() ** 2 / np.sum(q**2)
+    return q if ess >= min_ess * q.size else None
 
 
 def repair_spd(cov: np.ndarray, min_eigenvalue: float) -> np.ndarray:
@@ -189,6 +259,13 @@ class GaussianPolicy:
     def dim(self) -> int:
         """n, the number of parameters."""
         return int(self.mean.size)
+
+    def log_density(self, samples: np.ndarray) -> np.ndarray:
+        """log N(θ_k; μ, Σ) of samples (K, n), up to the constant −n/2 log 2π (ratios only need that)."""
+        x = np.atleast_2d(np.asarray(samples, dtype=float)) - self.mean
+        scale = np.linalg.norm(self._factor, axis=0)  # the factor is V diag(√λ): its columns' norms are √λ
+        z = (x @ self._factor) / scale**2
+        return -0.5 * np.sum(z * z, axis=1) - np.sum(np.log(scale))
 
     def sample(self, rng: np.random.Generator, num_samples: int) -> np.ndarray:
         """Draw (K, n) samples."""

@@ -43,6 +43,12 @@ class TaskDefaults:
     center_forcing: bool
     wmlps_beta: float
     symmetry_tolerance: float
+    reuse: bool
+    min_ess: float
+    explained_variance: float
+    sigma0_sq_adaptive: float
+    pibb_eliteness: float
+    pibb_decay: float
 
 
 DEFAULT_TYPES = typing.get_type_hints(TaskDefaults)  # field -> int, float or bool: how a YAML value is cast
@@ -100,22 +106,28 @@ def check_steps(steps: np.ndarray, nt: int, name: str) -> None:
 
 def task_entry(
     name: str, config: str | os.PathLike | Mapping[str, Any] | None, overrides: Mapping[str, Any]
-) -> tuple[str, tuple[str, ...], TaskDefaults, dict[str, Any]]:
-    """Description, arms, learning defaults and reward parameters of task ``name``.
+) -> tuple[str, tuple[str, ...], dict[str, TaskDefaults], dict[str, Any]]:
+    """Description, arms, learning defaults per regime and reward parameters of task ``name``.
 
     ``config`` is a path, a loaded mapping, or None for the installed file;
     ``overrides`` replace learning defaults (TaskDefaults fields) or reward
-    parameters by name; unknown names raise ValueError.
+    parameters by name; unknown names raise ValueError. The ``robot`` regime's
+    defaults are the thesis ones with the file's and the task's ``regimes.robot`` blocks on top.
     """
     data = config if isinstance(config, Mapping) else load_config(config)
     entry = data['tasks'].get(name)
     if not isinstance(entry, Mapping):
         raise ValueError(f'task {name!r} is missing from the task configuration')
     merged = {**data.get('defaults', {}), **entry.get('defaults', {})}
+    robot = {
+        **merged,
+        **data.get('regimes', {}).get('robot', {}),
+        **entry.get('regimes', {}).get('robot', {}),
+    }
     params = dict(entry.get('params', {}))
     for key, value in overrides.items():
         if key in DEFAULT_FIELDS:
-            merged[key] = value
+            merged[key] = robot[key] = value
         elif key in params:
             params[key] = value
         else:
@@ -125,7 +137,13 @@ def task_entry(
     missing = DEFAULT_FIELDS - set(merged)
     if missing:
         raise ValueError(f'task {name!r} lacks defaults {sorted(missing)}')
-    defaults = TaskDefaults(**{key: cast(merged[key]) for key, cast in DEFAULT_TYPES.items()})
+    unknown = set(robot) - DEFAULT_FIELDS
+    if unknown:
+        raise ValueError(f'task {name!r}: unknown robot-regime defaults {sorted(unknown)}')
+    defaults = {
+        regime: TaskDefaults(**{key: cast(values[key]) for key, cast in DEFAULT_TYPES.items()})
+        for regime, values in (('thesis', merged), ('robot', robot))
+    }
     arms = tuple(entry.get('arms', ['left']))
     if not arms or any(a not in ARMS for a in arms):
         raise ValueError(f'task {name!r}: arms must be among {ARMS}, got {arms}')

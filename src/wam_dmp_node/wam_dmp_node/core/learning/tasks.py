@@ -59,10 +59,12 @@ class Task(ABC):
         defaults: TaskDefaults,
         params: Mapping[str, Any],
         cell: Cell | None = None,
+        robot_defaults: TaskDefaults | None = None,
     ) -> None:
         self.description = description
         self.arms = arms
         self.defaults = defaults
+        self.robot_defaults = defaults if robot_defaults is None else robot_defaults
         self.params = dict(params)
         self.cell = Cell() if cell is None else cell
 
@@ -272,4 +274,4 @@ def get_task(
     if name not in TASKS:
         raise ValueError(f'unknown task {name!r}; known tasks: {", ".join(sorted(TASKS))}')
     description, arms, defaults, params = task_entry(name, config, overrides)
-    return TASKS[name](description, arms, defaults, params, cell)
+    return TASKS[name](description, arms, defaults['thesis'], params, cell, defaults['robot'])
