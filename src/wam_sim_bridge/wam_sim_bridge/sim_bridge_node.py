@@ -21,7 +21,8 @@ service replies instead (driver_emulation.py, docs/drivers.md), each WAM arm in 
 ``driver_namespaces`` entry; the teaching hand's topics stay in ``/<arm>/wam``.
 Node-wide: ``/sim_bridge/execute_rollouts`` (wam_learning_msgs/srv/ExecuteRollouts), rejection
 reasons on ``/sim_bridge/rejections`` (std_msgs/String "<arm>: <reason>", reliable, transient
-local, depth 50: refused commands and dropped teacher paths and wrenches) and ``/clock`` (at clock_rate) when use_sim_clock is true.
+local, depth 50: refused commands and dropped teacher paths and wrenches) and ``/clock`` (at
+clock_rate) when use_sim_clock is true.
 
 QoS: joint_states and pose are reliable, keep-last with 2 s of history (so a reliable reader
 that was descheduled for a while still gets its repairs; a reader on default QoS matches), the

@@ -230,7 +230,7 @@ class Episode:
         return offset @ self._lift()  # Omega has orthonormal columns
 
     def _log_proposal(self, update: int, weights_full: np.ndarray) -> np.ndarray:
-        """log density of joint-space weights under update ``update``'s sampling distribution (§5.4).
+        """Log density of joint-space weights under update ``update``'s sampling distribution (§5.4).
 
         That is N(a + A mu, A Sigma A^T + sigma_f^2 I) with A = Omega kron I_Nf (orthonormal columns):
         a deviation A z + b, b orthogonal to span(A), has density N(z; mu, Sigma + sigma_f^2 I) times

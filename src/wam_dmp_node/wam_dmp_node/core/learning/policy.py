@@ -261,7 +261,7 @@ class GaussianPolicy:
         return int(self.mean.size)
 
     def log_density(self, samples: np.ndarray) -> np.ndarray:
-        """log N(θ_k; μ, Σ) of samples (K, n), up to the constant −n/2 log 2π (ratios only need that)."""
+        """Log N(θ_k; μ, Σ) of samples (K, n), up to the constant −n/2 log 2π (ratios only need that)."""
         x = np.atleast_2d(np.asarray(samples, dtype=float)) - self.mean
         scale = np.linalg.norm(self._factor, axis=0)  # the factor is V diag(√λ): its columns' norms are √λ
         z = (x @ self._factor) / scale**2
