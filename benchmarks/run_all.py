@@ -26,6 +26,7 @@ BENCHMARKS = [  # script, arguments
     ('bench_joint_state_lateness.py', ['--seconds', '30']),
     ('bench_recorder.py', ['--duration', '60']),
     ('bench_efficiency.py', []),
+    ('bench_families.py', []),
 ]
 
 
@@ -157,7 +158,32 @@ def rows() -> list[dict]:
                 met=bool(target['met']),
             )
         )
+    families = load('families.json')
+    for label, target in families.get('targets', {}).items():
+        family, _, methods = label.partition(': ')
+        ours, _, peer = methods.partition(' / ')
+        by_name = families['families'][family]
+        runs = len(families['variants']) * len(families['seeds'])
+        out.append(
+            dict(
+                what=f'robot regime (12 x 20, re-use), {family} family: {ours} vs {peer}, rollouts to threshold '
+                f'(median of {runs} runs)',
+                target=str(target['target']),
+                measured=_family_figures(by_name[ours]),
+                baseline=_family_figures(by_name[peer]),
+                ratio='-' if target['ratio'] is None else f'{target["ratio"]:.2f}',
+                met=bool(target['met']),
+            )
+        )
     return out
+
+
+def _family_figures(method: dict) -> str:
+    """'132 (reached 55 %; progress at 60/120/240: 0.71/0.84/0.90)' of one method on a family."""
+    hits, progress = method['rollouts_to_threshold'], method['progress']
+    median = 'not reached' if hits['median'] is None else f'{hits["median"]:.0f}'
+    at = '/'.join(f'{progress[str(b)]["median"]:.2f}' for b in (60, 120, 240))
+    return f'{median} (reached {hits["reached_fraction"]:.0%}; progress at 60/120/240: {at})'
 
 
 def _median_rollouts(methods: dict, short: str) -> str:

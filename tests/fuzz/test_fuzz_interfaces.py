@@ -434,7 +434,8 @@ def test_fit_demonstration(cell, request):
 def episode_requests(draw):
     return StartEpisode.Request(
         task=draw(st.sampled_from(['via_point', 'via_point', 'symmetric_via_points', '', 'nope', 'x' * 5000])),
-        algorithm=draw(st.sampled_from(['', 'reps', 'wmlps', 'bogus'])),
+        algorithm=draw(st.sampled_from(['', 'reps', 'wmlps', 'pi-bb', 'cma-es', 'bogus'])),
+        regime=draw(st.sampled_from(['', 'thesis', 'robot', 'x' * 5000])),
         reduction=draw(st.sampled_from(['', 'none', 'coordination', 'symmetry', 'pca'])),
         latent_dims=draw(st.sampled_from([0, 1, 2, 7, 8, 2**32 - 1])),
         num_updates=draw(st.sampled_from([1, 2, 3, 0, 1001, 2**32 - 1])),
@@ -670,7 +671,7 @@ TEACHER_INPUTS = [
     'inf_wrench',
     'huge_wrench',
 ]
-LIFT = np.array([0.0, 0.0, 0.02])  # m: the valid hand path lifts the flange this much
+LIFTS = st.floats(0.01, 0.03)  # m: the valid hand path lifts the flange this much
 
 
 def _back_home(cell: FuzzCell, arm: str) -> None:
@@ -681,7 +682,7 @@ def _back_home(cell: FuzzCell, arm: str) -> None:
     cell.arms_at_rest()
 
 
-def _teacher_path(kind: str, now: float, start: np.ndarray) -> PathMsg:
+def _teacher_path(kind: str, now: float, start: np.ndarray, lift: np.ndarray, index: int) -> PathMsg:
     """A hand path of ``kind`` in sim time from ``now``, starting at the flange position ``start``.
 
     The valid one starts 1.5 s ahead: the bridge may still be converting the 100 001 poses of the
@@ -689,11 +690,11 @@ def _teacher_path(kind: str, now: float, start: np.ndarray) -> PathMsg:
     """
     lead = 1.5 if kind == 'path' else 0.2
     times = now + lead + np.linspace(0.0, 0.4, 41)
-    points = start + np.linspace(0.0, 1.0, 41)[:, None] * LIFT
+    points = start + np.linspace(0.0, 1.0, 41)[:, None] * lift
     if kind == 'empty_path':
         times, points = times[:0], points[:0]
     elif kind == 'nan_path':
-        points[20, 2] = math.nan
+        points[index, index % 3] = math.nan
     elif kind == 'far_path':
         points[-1] = [0.0, 0.0, 50.0]
     elif kind == 'unordered_path':
@@ -706,8 +707,14 @@ def _teacher_path(kind: str, now: float, start: np.ndarray) -> PathMsg:
     return path_msg(times, points, 'world')
 
 
-@given(arm=st.sampled_from(ARMS), kind=st.sampled_from(TEACHER_INPUTS), force=st.sampled_from([1e308, 1e6, 500.0]))
-def test_teacher_path_and_wrench(cell, arm, kind, force):
+@given(
+    arm=st.sampled_from(ARMS),
+    kind=st.sampled_from(TEACHER_INPUTS),
+    force=st.one_of(st.sampled_from([1e308, 1e6]), st.floats(300.0, 1e12)),
+    height=LIFTS,
+    index=st.integers(0, 40),
+)
+def test_teacher_path_and_wrench(cell, arm, kind, force, height, index):
     """The teaching hand: a valid path pulls the flange along it; a bad path or wrench moves nothing."""
     arms_before = cell.arms_at_rest()
     seen = len(cell.rejections)
@@ -736,11 +743,12 @@ def test_teacher_path_and_wrench(cell, arm, kind, force):
             cell.unchanged(arms_before)
         cell.alive()
         return
-    path = _teacher_path(kind, cell.stamps[arm], flange)
+    lift = np.array([0.0, 0.0, height])
+    path = _teacher_path(kind, cell.stamps[arm], flange, lift, index)
     cell.teacher_path[arm].publish(path)
     if kind == 'path':
         cell.count(interface, True)
-        lifted = lambda: np.linalg.norm(flange_positions(cell.positions[arm], base=base) - flange - LIFT) < 5e-3  # noqa: E731
+        lifted = lambda: np.linalg.norm(flange_positions(cell.positions[arm], base=base) - flange - lift) < 5e-3  # noqa: E731
         assert cell.client.wait_until(lifted, 10.0), flange_positions(cell.positions[arm], base=base) - flange
         end = stamp_seconds(path.poses[-1].header.stamp)
         assert cell.client.wait_until(lambda: cell.stamps[arm] > end + 0.05, 10.0)  # the hand lets go

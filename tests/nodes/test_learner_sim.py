@@ -55,16 +55,19 @@ def test_sim_backend_episode(cell, processes, tmp_path):
         demo_file=str(demo),
         reduction='symmetry',
         backend='sim',
-        num_updates=2,
-        rollouts_per_update=6,
+        regime='robot',  # 12 rollouts per update, the update before's re-used, adaptive coordination
+        num_updates=3,
         seed=3,
     )
     assert response.accepted, response.message
     result = learner.wait_result(response.episode_id, 240.0)
     assert result.state == 'succeeded', f'{result.message}\n{processes.log(learner_proc)}\n{processes.log(bridge)}'
-    assert [p.update for p in learner.updates(response.episode_id)] == [1, 2]
+    assert [p.update for p in learner.updates(response.episode_id)] == [1, 2, 3]
     assert np.all(np.isfinite(result.mean_rewards))
     folder = Path(result.output_dir)
+    config = json.loads((folder / 'config.json').read_text())
+    assert (config['regime'], config['rollouts_per_update'], config['reuse']) == ('robot', 12, True)
+    assert config['explained_variance'] > 0.0
     for name in (
         'config.json',
         'checkpoint.npz',

@@ -31,9 +31,9 @@ defaults:
   reuse: false                # re-use the previous update's rollouts by importance weights (docs/design.md §5.4)
   min_ess: 0.25               # ... only while their effective sample size is >= this fraction of them
   explained_variance: 0.0     # > 0: adaptive coordination matrix (docs/design.md §6.2); 0: the thesis's fixed r
-  sigma0_sq_adaptive: 5000.0  # Sigma_0 of the adaptive coordination matrix (it starts on every joint)
   pibb_eliteness: 10.0        # PI^BB h (Stulp & Sigaud 2013: 10)
   pibb_decay: 0.9             # PI^BB exploration decay per update (Sigma <- decay Sigma)
+  covariance_shrinkage: 0.0   # REPS/WMLPS: Sigma <- (1 - l) Sigma_weighted + l pibb_decay Sigma_previous
 
 # The robot regime (docs/design.md §12.2): a real arm's budget, at most 240 rollouts. Fields here
 # replace the defaults above (a task's own `regimes.robot` block replaces these in turn).
@@ -43,6 +43,9 @@ regimes:
     num_updates: 20
     reuse: true
     explained_variance: 0.9
+    # 12 weighted rollouts cannot estimate a 70-280 square covariance: REPS collapsed onto their
+    # span (progress 0.36 of the way at 240 rollouts on via_point tuning variants; 0.89 with 0.9).
+    covariance_shrinkage: 0.9
 
 tasks:
   via_point:

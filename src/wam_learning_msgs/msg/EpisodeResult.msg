@@ -5,7 +5,7 @@ string episode_id
 string state                   # succeeded | failed | cancelled (EpisodeProgress.STATE_*)
 string message                 # why it ended
 string task
-string algorithm               # reps | wmlps
+string algorithm               # reps | wmlps | pi-bb | cma-es
 string reduction               # none | coordination | symmetry
 string backend                 # kinematic | sim | robot
 uint32 updates_done

@@ -91,7 +91,8 @@ def _run(episode: Episode, quiet: bool, checkpoint: Path) -> list[UpdateRecord]:
     bar = None if quiet else ProgressBar(episode.config.method, episode.config.num_updates)
 
     def progress(record: UpdateRecord) -> None:
-        save_checkpoint(episode, checkpoint)
+        if episode.resumable:
+            save_checkpoint(episode, checkpoint)
         if bar is not None:
             bar(record)
 

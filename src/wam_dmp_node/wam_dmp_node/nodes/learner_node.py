@@ -276,7 +276,7 @@ class LearnerNode(Node):
     def _prepare(self, request: StartEpisode.Request) -> _Running:
         """Everything that can be checked before the episode starts; ValueError refuses the start."""
         max_chars = self.limits['max_string_length']
-        for name in ('task', 'demo_file', 'algorithm', 'reduction', 'backend', 'resume_from'):
+        for name in ('task', 'demo_file', 'algorithm', 'reduction', 'backend', 'regime', 'resume_from'):
             short_string(name, getattr(request, name), max_chars, 'max_string_length')
         backend = request.backend or 'kinematic'
         if backend not in BACKENDS:
@@ -303,6 +303,7 @@ class LearnerNode(Node):
                 rollouts_per_update=request.rollouts_per_update,
                 epsilon=request.epsilon,
                 seed=request.seed,
+                regime=request.regime or 'thesis',
             )
             task = get_task(config.task)
             resolved = config.resolve(task)

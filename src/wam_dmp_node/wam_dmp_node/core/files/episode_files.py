@@ -65,8 +65,9 @@ class EpisodeFolder:
         (self.folder / 'config.json').write_text(json.dumps(config, indent=2, sort_keys=True))
 
     def after_update(self) -> None:
-        """Checkpoint and progress after every update: an interrupted episode loses nothing done."""
-        save_checkpoint(self.episode, self.folder / CHECKPOINT)
+        """Checkpoint (if it can resume) and progress after every update: an interrupted episode loses nothing done."""
+        if self.episode.resumable:
+            save_checkpoint(self.episode, self.folder / CHECKPOINT)
         write_csv(self.episode.records, self.folder / 'progress.csv')
 
     def finish(

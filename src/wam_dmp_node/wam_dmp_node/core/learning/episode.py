@@ -347,6 +347,11 @@ class Episode:
     # -- the loop -----------------------------------------------------------
 
     @property
+    def resumable(self) -> bool:
+        """Whether `state_dict` holds all of the episode (not for cma-es, whose state is the optimizer's)."""
+        return self.es is None
+
+    @property
     def done(self) -> bool:
         return len(self.records) >= self.config.num_updates
 
@@ -422,6 +427,11 @@ class Episode:
             updated = GaussianPolicy(mean, cfg.pibb_decay * self.policy.cov)
         else:
             updated = self.policy.update(theta, weights)
+            if cfg.covariance_shrinkage and updated is not self.policy:
+                # Fewer rollouts than weights: the weighted estimate alone would collapse (§5.1).
+                lam = cfg.covariance_shrinkage
+                cov = (1.0 - lam) * updated.cov + lam * cfg.pibb_decay * self.policy.cov
+                updated = GaussianPolicy(updated.mean, cov)
         if self.omega is None or updated is self.policy:
             return updated
         if cfg.adaptive:
@@ -523,10 +533,13 @@ class Episode:
         if saved != self.config:
             raise ValueError('checkpoint was written by an episode with a different configuration')
         mean = np.asarray(state['mean'], dtype=float)
-        if mean.shape != self.policy.mean.shape:
-            raise ValueError(f'checkpoint mean has shape {mean.shape}, expected {self.policy.mean.shape}')
+        omega = None if state['omega'] is None else np.asarray(state['omega'], dtype=float)
+        # An adaptive coordination matrix changes r, and with it the policy's dimension.
+        expected = self.policy.mean.shape if not self.config.adaptive else (omega.shape[1] * self.config.num_basis,)
+        if mean.shape != expected:
+            raise ValueError(f'checkpoint mean has shape {mean.shape}, expected {expected}')
         self.policy = GaussianPolicy(mean, np.asarray(state['cov'], dtype=float))
-        self.omega = None if state['omega'] is None else np.asarray(state['omega'], dtype=float)
+        self.omega = omega
         self.anchor = None if state.get('anchor') is None else np.asarray(state['anchor'], dtype=float)
         self.rng.bit_generator.state = state['rng']
         self.records = [UpdateRecord(**r) for r in state['records']]

@@ -29,7 +29,9 @@ class EpisodeConfig:
     ``robot`` (config/tasks.yaml `regimes.robot`: few rollouts, the previous update's re-used).
     explained_variance > 0 makes the coordination matrix adaptive (docs/design.md §6.2): r and
     Omega from the rewarded deviations each update, at most max_latent_dims (0: every joint);
-    0 keeps the thesis form with latent_dims fixed. reuse / explained_variance None: the regime's default.
+    0 keeps the thesis form with latent_dims fixed. covariance_shrinkage λ: REPS/WMLPS covariance
+    (1 − λ) Σ_weighted + λ pibb_decay Σ_previous (§5.1). None: the regime's default (reuse,
+    explained_variance, covariance_shrinkage).
     """
 
     task: str = 'via_point'
@@ -55,6 +57,7 @@ class EpisodeConfig:
     max_latent_dims: int = 0
     pibb_eliteness: float = 0.0
     pibb_decay: float = 0.0
+    covariance_shrinkage: float | None = None
     task_params: Mapping[str, Any] = field(default_factory=dict)
 
     def resolve(self, task: Task) -> 'EpisodeConfig':
@@ -95,10 +98,8 @@ class EpisodeConfig:
         max_latent = int(self.max_latent_dims or dofs) if adaptive else 0
         if max_latent > dofs:
             raise ValueError(f'max_latent_dims {max_latent} exceeds the {dofs} learned joints of {task.name!r}')
-        if full:
-            sigma0 = self.sigma0_sq or d.sigma0_sq_full
-        else:
-            sigma0 = self.sigma0_sq or (d.sigma0_sq_adaptive if adaptive else d.sigma0_sq_latent)
+        # The adaptive matrix starts on every joint (docs/design.md §6.2): a full-weight search at first.
+        sigma0 = self.sigma0_sq or (d.sigma0_sq_full if full or adaptive else d.sigma0_sq_latent)
         resolved = dataclasses.replace(
             self,
             latent_dims=latent,
@@ -118,6 +119,9 @@ class EpisodeConfig:
             max_latent_dims=max_latent,
             pibb_eliteness=float(self.pibb_eliteness or d.pibb_eliteness),
             pibb_decay=float(self.pibb_decay or d.pibb_decay),
+            covariance_shrinkage=float(
+                d.covariance_shrinkage if self.covariance_shrinkage is None else self.covariance_shrinkage
+            ),
             # tuples as lists, so a configuration equals its JSON round trip (checkpoints)
             task_params={k: list(v) if isinstance(v, tuple) else v for k, v in self.task_params.items()},
         )
@@ -127,6 +131,8 @@ class EpisodeConfig:
             raise ValueError('sigma_f_sq must be >= 0 and sigma_f_decay in (0, 1]')
         if resolved.min_ess > 1.0 or resolved.pibb_decay > 1.0:
             raise ValueError('min_ess and pibb_decay must be in (0, 1]')
+        if not 0.0 <= resolved.covariance_shrinkage <= 1.0:
+            raise ValueError(f'covariance_shrinkage must be in [0, 1], got {resolved.covariance_shrinkage}')
         if resolved.regularization < 0:
             raise ValueError(f'regularization must be >= 0, got {resolved.regularization}')
         return resolved

@@ -174,11 +174,9 @@ def importance_weights(log_target: np.ndarray, log_proposal: np.ndarray, min_ess
     log_q = np.asarray(log_target, dtype=float) - np.asarray(log_proposal, dtype=float)
     if log_q.ndim != 1 or log_q.size == 0 or not np.all(np.isfinite(log_q)):
         return None
-    q = np.exp(np.minimum(log_q, 0.0))
-    if not q.any():
-        return None
-    ess = q.sum() ** 2 / np.sum(q**2)
-    return q if ess >= min_ess * q.size else None
+    log_q = np.minimum(log_q, 0.0)
+    ess = np.exp(2.0 * logsumexp(log_q) - logsumexp(2.0 * log_q))
+    return np.exp(log_q) if ess >= min_ess * log_q.size else None
 
 
 def repair_spd(cov: np.ndarray, min_eigenvalue: float) -> np.ndarray:

@@ -46,9 +46,9 @@ class TaskDefaults:
     reuse: bool
     min_ess: float
     explained_variance: float
-    sigma0_sq_adaptive: float
     pibb_eliteness: float
     pibb_decay: float
+    covariance_shrinkage: float
 
 
 DEFAULT_TYPES = typing.get_type_hints(TaskDefaults)  # field -> int, float or bool: how a YAML value is cast
