@@ -53,6 +53,7 @@ BUDGET_POINTS = (60, 120, 240)
 METHODS = {
     'via_point': {
         'reps': dict(algorithm='reps'),
+        'reps (no re-use)': dict(algorithm='reps', reuse=False),
         'reps+coordination(adaptive)': dict(algorithm='reps', reduction='coordination'),
         'pi-bb': dict(algorithm='pi-bb'),
         'pi-bb+coordination(adaptive)': dict(algorithm='pi-bb', reduction='coordination'),

@@ -116,7 +116,7 @@ def test_every_algorithm_learns_a_variant_in_the_robot_budget(fields):
     records = episode.run()
     cfg = episode.config
     assert (cfg.rollouts_per_update, cfg.num_updates) == (12, 20)
-    assert cfg.reuse
+    assert cfg.reuse == (cfg.algorithm != 'cma-es')
     assert records[-1].rollouts == 240
     if cfg.algorithm != 'wmlps':  # exp(R) of rewards ~0.1 apart weighs rollouts almost alike (design §5.2)
         assert max(r.mean_reward for r in records) > episode.demo_reward
@@ -160,3 +160,30 @@ def test_variants_are_deterministic_distinct_and_within_reach(family):
         assert np.max(np.abs(np.asarray(a.task_params['via_point']) - demo)) <= JOINT_REACH + 1e-9
     with pytest.raises(ValueError):
         variant('nope', 0)
+
+
+# Orderings the robot-regime benchmark measures (docs/design.md §12.2), asserted with a margin on
+# report variants 0-2, seed 0, at the tuned sigma0^2 of benchmarks/results/families_tuning.json.
+
+
+def _final_and_demo(family: str, variant_seed: int, **fields) -> tuple[float, float]:
+    v = variant(family, variant_seed)
+    episode = Episode(EpisodeConfig(**v.config_fields(), regime='robot', **fields))
+    episode.run()
+    return episode.records[-1].mean_reward, episode.demo_reward
+
+
+@pytest.mark.parametrize('variant_seed', [0, 1, 2])
+def test_covariance_shrinkage_keeps_reps_learning_on_few_rollouts(variant_seed):
+    shrunk, demo = _final_and_demo('via_point', variant_seed, sigma0_sq=300.0)
+    weighted_only, _ = _final_and_demo('via_point', variant_seed, sigma0_sq=300.0, covariance_shrinkage=0.0)
+    # at least a quarter of the demonstration's shortfall better (measured: 0.40-0.55)
+    assert shrunk - weighted_only > 0.25 * abs(demo), (shrunk, weighted_only, demo)
+
+
+@pytest.mark.parametrize('variant_seed', [0, 1, 2])
+def test_symmetric_learning_beats_no_reduction_on_few_rollouts(variant_seed):
+    symmetric, demo = _final_and_demo('symmetric_via_points', variant_seed, reduction='symmetry', sigma0_sq=30.0)
+    plain, _ = _final_and_demo('symmetric_via_points', variant_seed, sigma0_sq=30.0)
+    # by at least 5 % of the demonstration's reward (measured: 7.5-15 %)
+    assert symmetric - plain > 0.05 * abs(demo), (symmetric, plain, demo)

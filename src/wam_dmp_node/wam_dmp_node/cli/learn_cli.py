@@ -29,7 +29,7 @@ from wam_cell_description import driver_interface as driver  # noqa: E402
 from wam_dmp_node.core.files.checkpoints import load_checkpoint, save_checkpoint  # noqa: E402
 from wam_dmp_node.core.files.demo_sources import load_demonstrations  # noqa: E402
 from wam_dmp_node.core.learning.episode import Episode  # noqa: E402
-from wam_dmp_node.core.learning.episode_config import ALGORITHMS, REDUCTIONS, EpisodeConfig, UpdateRecord  # noqa: E402
+from wam_dmp_node.core.learning.episode_config import ALGORITHMS, REDUCTIONS, REGIMES, EpisodeConfig, UpdateRecord  # noqa: E402
 from wam_dmp_node.core.learning.tasks import TASKS, get_task  # noqa: E402
 from wam_dmp_node.core.plots.curves import plot_learning_curves, write_csv  # noqa: E402
 
@@ -65,7 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--task', default='via_point', choices=sorted(TASKS))
     p.add_argument('--algorithm', nargs='+', default=['reps'], choices=ALGORITHMS)
     p.add_argument('--reduction', nargs='+', default=['none'], choices=REDUCTIONS)
+    p.add_argument('--regime', default='thesis', choices=REGIMES, help="defaults: the thesis's, or a robot's budget")
     p.add_argument('--latent-dims', type=int, default=0, help='r (0: task default per reduction)')
+    p.add_argument(
+        '--explained-variance', type=float, default=None, help="> 0: adaptive coordination (default: the regime's)"
+    )
     p.add_argument('--updates', type=int, default=0, help='policy updates (0: task default)')
     p.add_argument('--rollouts', type=int, default=0, help='rollouts per update (0: task default)')
     p.add_argument('--epsilon', type=float, default=0.0, help='REPS KL bound (0: task default)')
@@ -127,6 +131,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     center_forcing=args.center_forcing,
                     leader=args.leader,
                     seed=args.seed,
+                    regime=args.regime,
+                    explained_variance=args.explained_variance,
                     task_params=task_params,
                 )
                 episodes.append(Episode(config, demonstrations=demos))

@@ -113,7 +113,8 @@ class EpisodeConfig:
             regularization=float(d.regularization if self.regularization is None else self.regularization),
             center_forcing=bool(d.center_forcing if self.center_forcing is None else self.center_forcing),
             wmlps_beta=float(self.wmlps_beta or d.wmlps_beta),
-            reuse=bool(d.reuse if self.reuse is None else self.reuse),
+            # CMA-ES keeps its own update (docs/design.md §5.6)
+            reuse=self.algorithm != 'cma-es' and bool(d.reuse if self.reuse is None else self.reuse),
             min_ess=float(self.min_ess or d.min_ess),
             explained_variance=explained if not full else 0.0,
             max_latent_dims=max_latent,
