@@ -426,12 +426,9 @@ class Episode:
             mean = weights[usable] @ theta[usable] / weights[usable].sum()
             updated = GaussianPolicy(mean, cfg.pibb_decay * self.policy.cov)
         else:
-            updated = self.policy.update(theta, weights)
-            if cfg.covariance_shrinkage and updated is not self.policy:
-                # Fewer rollouts than weights: the weighted estimate alone would collapse (§5.1).
-                lam = cfg.covariance_shrinkage
-                cov = (1.0 - lam) * updated.cov + lam * cfg.pibb_decay * self.policy.cov
-                updated = GaussianPolicy(updated.mean, cov)
+            # Fewer rollouts than weights: the weighted estimate alone would collapse (§5.4).
+            prior = cfg.pibb_decay * self.policy.cov if cfg.covariance_shrinkage else None
+            updated = self.policy.update(theta, weights, shrinkage=cfg.covariance_shrinkage, shrink_to=prior)
         if self.omega is None or updated is self.policy:
             return updated
         if cfg.adaptive:

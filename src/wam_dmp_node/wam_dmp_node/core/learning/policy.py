@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
-from scipy.special import logsumexp, softmax
 
 
 @dataclass(frozen=True)
@@ -43,6 +42,12 @@ def _weight_stats(valid_weights: np.ndarray) -> tuple[float, float]:
     return float(np.sum(p * np.log(valid_weights.size * p))), float(1.0 / np.sum(p**2))
 
 
+def _logsumexp(a: np.ndarray) -> float:
+    """log Σ exp(a), shifted by the maximum (the dual is evaluated in every Brent step: no overhead)."""
+    top = a.max()
+    return float(top + np.log(np.exp(a - top).sum()))
+
+
 def reps_dual(
     eta: float, normalized_rewards: np.ndarray, epsilon: float, log_base: np.ndarray | None = None
 ) -> tuple[float, float]:
@@ -52,10 +57,10 @@ def reps_dual(
     weights exp(log_base) of re-used rollouts (docs/design.md §5.4), g(η) = εη + η log Σ q_k e^{R_k/η}.
     """
     a = normalized_rewards - normalized_rewards.max()
-    log_q = np.full(a.size, -np.log(a.size)) if log_base is None else log_base - logsumexp(log_base)
-    lse = logsumexp(a / eta + log_q)
+    log_q = np.full(a.size, -np.log(a.size)) if log_base is None else log_base - _logsumexp(log_base)
+    lse = _logsumexp(a / eta + log_q)
     g = epsilon * eta + eta * lse + normalized_rewards.max()
-    p = softmax(a / eta + log_q)
+    p = np.exp(a / eta + log_q - lse)
     return float(g), float(epsilon + lse - np.dot(p, a) / eta)
 
 
@@ -175,7 +180,7 @@ def importance_weights(log_target: np.ndarray, log_proposal: np.ndarray, min_ess
     if log_q.ndim != 1 or log_q.size == 0 or not np.all(np.isfinite(log_q)):
         return None
     log_q = np.minimum(log_q, 0.0)
-    ess = np.exp(2.0 * logsumexp(log_q) - logsumexp(2.0 * log_q))
+    ess = np.exp(2.0 * _logsumexp(log_q) - _logsumexp(2.0 * log_q))
     return np.exp(log_q) if ess >= min_ess * log_q.size else None
 
 
@@ -189,7 +194,7 @@ def repair_spd(cov: np.ndarray, min_eigenvalue: float) -> np.ndarray:
 
 
 def weighted_gaussian(
-    samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8
+    samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8, repair: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
     """μ = Σ d_k θ_k / Σ d_k, Σ = Σ d_k (θ_k − μ)(θ_k − μ)ᵀ / Z, Z = ((Σd)² − Σd²)/Σd (docs/design.md §5.1).
 
@@ -216,7 +221,7 @@ def weighted_gaussian(
     centered = x - mean
     z = (total**2 - np.sum(d**2)) / total
     cov = (centered.T * d) @ centered / z
-    return mean, repair_spd(cov, min_eigenvalue)
+    return mean, repair_spd(cov, min_eigenvalue) if repair else cov
 
 
 @dataclass(frozen=True, eq=False)
@@ -272,8 +277,19 @@ class GaussianPolicy:
         z = rng.standard_normal((int(num_samples), self.dim))
         return self.mean + z @ self._factor.T
 
-    def update(self, samples: np.ndarray, weights: np.ndarray, min_eigenvalue: float = 1e-8) -> 'GaussianPolicy':
-        """Weighted ML update (docs/design.md §5.1); unchanged if < 2 rollouts carry weight (docs/design.md §5.3)."""
+    def update(
+        self,
+        samples: np.ndarray,
+        weights: np.ndarray,
+        min_eigenvalue: float = 1e-8,
+        shrinkage: float = 0.0,
+        shrink_to: np.ndarray | None = None,
+    ) -> 'GaussianPolicy':
+        """Weighted ML update (docs/design.md §5.1); unchanged if < 2 rollouts carry weight (docs/design.md §5.3).
+
+        With ``shrinkage`` λ > 0 the covariance is (1 − λ) Σ_weighted + λ ``shrink_to`` (§5.4), positive
+        definite since ``shrink_to`` is.
+        """
         x = np.asarray(samples, dtype=float)
         d = np.asarray(weights, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.dim or d.shape != (x.shape[0],):
@@ -284,5 +300,8 @@ class GaussianPolicy:
         usable = (d > 0.0) & np.all(np.isfinite(x), axis=1)
         if usable.sum() < 2:
             return self
+        if shrinkage:
+            mean, cov = weighted_gaussian(x[usable], d[usable], min_eigenvalue, repair=False)
+            return GaussianPolicy(mean, (1.0 - shrinkage) * cov + shrinkage * np.asarray(shrink_to, dtype=float))
         mean, cov = weighted_gaussian(x[usable], d[usable], min_eigenvalue)
         return GaussianPolicy(mean, cov)
