@@ -43,7 +43,7 @@ def _weight_stats(valid_weights: np.ndarray) -> tuple[float, float]:
 
 
 def _logsumexp(a: np.ndarray) -> float:
-    """log Σ exp(a), shifted by the maximum (the dual is evaluated in every Brent step: no overhead)."""
+    """Log Σ exp(a), shifted by the maximum (the dual is evaluated in every Brent step: no overhead)."""
     top = a.max()
     return float(top + np.log(np.exp(a - top).sum()))
 
