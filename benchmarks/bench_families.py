@@ -13,7 +13,7 @@ unreached run counts as +inf), the fraction of runs that reach it, and the progr
 coordination <= 0.5 x plain REPS and below tuned PI^BB and CMA-ES on the via_point and midpoint
 families; symmetric learning <= 0.5 x no reduction on the symmetric family.
 
-Writes benchmarks/results/families.json and families_<family>.png.
+Writes benchmarks/results/families.json and families_robot_regime.png (the median curves).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ RESULTS = RESULTS_DIR / 'families.json'
 TUNING = RESULTS_DIR / 'families_tuning.json'
 SEEDS = range(5)
 TUNING_VARIANTS = TUNING_SEEDS[:10]
-SIGMA0_GRID = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0)
+SIGMA0_GRID = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0)
 ELITENESS_GRID = (5.0, 10.0, 20.0)
 BUDGET_POINTS = (60, 120, 240)
 
@@ -55,6 +55,7 @@ METHODS = {
         'reps': dict(algorithm='reps'),
         'reps (no re-use)': dict(algorithm='reps', reuse=False),
         'reps+coordination(adaptive)': dict(algorithm='reps', reduction='coordination'),
+        'reps+coordination(thesis r)': dict(algorithm='reps', reduction='coordination', explained_variance=0.0),
         'pi-bb': dict(algorithm='pi-bb'),
         'pi-bb+coordination(adaptive)': dict(algorithm='pi-bb', reduction='coordination'),
         'cma-es': dict(algorithm='cma-es'),
@@ -62,6 +63,7 @@ METHODS = {
     'midpoint_via_points': {
         'reps': dict(algorithm='reps'),
         'reps+coordination(adaptive)': dict(algorithm='reps', reduction='coordination'),
+        'reps+coordination(thesis r)': dict(algorithm='reps', reduction='coordination', explained_variance=0.0),
         'pi-bb': dict(algorithm='pi-bb'),
         'pi-bb+coordination(adaptive)': dict(algorithm='pi-bb', reduction='coordination'),
         'cma-es': dict(algorithm='cma-es'),
@@ -201,17 +203,16 @@ def report(processes: int, variants: range = REPORT_SEEDS, seeds: range = SEEDS)
         runs = {m: flat[i * len(keys) : (i + 1) * len(keys)] for i, m in enumerate(methods)}
         summary = _summary(runs, keys)
         results['families'][family] = {'wall_s': time.perf_counter() - started, 'settings': chosen[family], **summary}
-        _plot(family, summary)
         ours, peers = TARGETS[family]
         for peer in peers:
             bound = 0.5 if peer == 'reps' else 1.0
             results['targets'][f'{family}: {ours} / {peer}'] = _target(summary, ours, peer, bound, peer != 'reps')
         print(f'{family}: {time.perf_counter() - started:.0f} s', flush=True)
+    _plot(results['families'])
     results['thesis'] = thesis_report(processes, variants)
     for family, summary in results['thesis'].items():
-        results['targets'][f'thesis regime, {family}: reps+coordination(adaptive) / reps'] = _target(
-            summary, 'reps+coordination(adaptive)', 'reps', 1.0, False
-        )
+        for ours in ('reps+coordination(thesis r)', 'reps+coordination(adaptive)'):
+            results['targets'][f'thesis regime, {family}: {ours} / reps'] = _target(summary, ours, 'reps', 1.0, False)
     RESULTS.write_text(json.dumps(results, indent=2))
     return results
 
@@ -248,24 +249,41 @@ def thesis_report(processes: int, variants: range) -> dict:
     return out
 
 
-def _plot(family: str, summary: dict) -> None:
+# One colour per method on every panel.
+COLOURS = {name: f'C{i}' for i, name in enumerate(dict.fromkeys(m for methods in METHODS.values() for m in methods))}
+
+
+def _curves(ax, family: str, summary: dict) -> None:
+    """Median progress of the mean against rollouts, one line per method."""
+    for method, info in summary.items():
+        if isinstance(info, dict) and 'median_progress_curve' in info:
+            curve = info['median_progress_curve']
+            ax.plot(np.arange(len(curve)) * 12, curve, label=method, color=COLOURS[method])
+    ax.axhline(0.9, color='grey', linestyle='--', linewidth=0.8, label='threshold (0.9)')
+    ax.set_xlabel('rollouts')
+    ax.set_ylabel('progress of the mean (0 demo, 1 best)')
+    ax.set_title(family)
+    ax.set_ylim(-0.1, 1.05)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+
+
+def _plot(families: dict) -> None:
+    """families_robot_regime.png: the median curves of every method on every family, side by side."""
     import matplotlib
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for method, info in summary.items():
-        curve = info['median_progress_curve']
-        ax.plot(np.arange(len(curve)) * 12, curve, label=method)
-    ax.axhline(0.9, color='grey', linestyle='--', linewidth=0.8, label='threshold (0.9)')
-    ax.set_xlabel('rollouts')
-    ax.set_ylabel('progress of the mean (0 demo, 1 best reached)')
-    ax.set_title(f'{family}, robot regime: median over {len(REPORT_SEEDS)} variants x {len(SEEDS)} seeds')
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+    fig, axes = plt.subplots(1, len(families), figsize=(5.2 * len(families), 4.6))
+    for ax, (family, summary) in zip(np.atleast_1d(axes), families.items()):
+        _curves(ax, family, summary)
+    fig.suptitle(
+        f'Robot regime (12 rollouts x 20 updates): median over report variants '
+        f'{REPORT_SEEDS[0]}-{REPORT_SEEDS[-1]} x {len(SEEDS)} seeds'
+    )
     fig.tight_layout()
-    fig.savefig(RESULTS_DIR / f'families_{family}.png', dpi=110)
+    fig.savefig(RESULTS_DIR / 'families_robot_regime.png', dpi=100)
     plt.close(fig)
 
 

@@ -8,6 +8,7 @@ measured figure, the baseline's figure and whether the target is met.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
@@ -162,12 +163,15 @@ def rows() -> list[dict]:
     for label, target in families.get('targets', {}).items():
         family, _, methods = label.partition(': ')
         ours, _, peer = methods.partition(' / ')
-        by_name = families['families'][family]
-        runs = len(families['variants']) * len(families['seeds'])
+        if family.startswith('thesis regime, '):
+            family = family.removeprefix('thesis regime, ')
+            by_name, regime, runs = families['thesis'][family], 'thesis regime', len(families['variants'])
+        else:
+            by_name, regime = families['families'][family], 'robot regime (12 x 20, re-use)'
+            runs = len(families['variants']) * len(families['seeds'])
         out.append(
             dict(
-                what=f'robot regime (12 x 20, re-use), {family} family: {ours} vs {peer}, rollouts to threshold '
-                f'(median of {runs} runs)',
+                what=f'{regime}, {family} family: {ours} vs {peer}, rollouts to threshold (median of {runs} runs)',
                 target=str(target['target']),
                 measured=_family_figures(by_name[ours]),
                 baseline=_family_figures(by_name[peer]),
@@ -182,8 +186,8 @@ def _family_figures(method: dict) -> str:
     """'132 (reached 55 %; progress at 60/120/240: 0.71/0.84/0.90)' of one method on a family."""
     hits, progress = method['rollouts_to_threshold'], method['progress']
     median = 'not reached' if hits['median'] is None else f'{hits["median"]:.0f}'
-    at = '/'.join(f'{progress[str(b)]["median"]:.2f}' for b in (60, 120, 240))
-    return f'{median} (reached {hits["reached_fraction"]:.0%}; progress at 60/120/240: {at})'
+    at = '/'.join(f'{v["median"]:.2f}' for v in progress.values())
+    return f'{median} (reached {hits["reached_fraction"]:.0%}; progress at {"/".join(progress)}: {at})'
 
 
 def _median_rollouts(methods: dict, short: str) -> str:
@@ -195,6 +199,37 @@ def _median_rollouts(methods: dict, short: str) -> str:
     median = figures['median']
     shown = 'not reached' if median is None else f'{median:.0f}'
     return f'{name}: {shown} ({figures["reached"]}/{len(figures["per_seed"])} reached)'
+
+
+def families_table(families: dict) -> list[str]:
+    """Every method on every family (docs/design.md §12.2): both regimes, medians and IQRs."""
+    if not families:
+        return []
+    runs = len(families['variants']) * len(families['seeds'])
+    lines = [
+        '',
+        f'Task families (report variants {families["variants"][0]}-{families["variants"][-1]}; robot regime '
+        f'12 rollouts x 20 updates, {runs} runs per method; thesis regime one seed per variant). Rollouts to '
+        'the threshold: median (IQR), unreached as ∞; progress of the mean: median (IQR) of '
+        '(R - R_demo)/(R_best - R_demo) at 60, 120 and 240 rollouts '
+        '(thesis regime: at 1/4, 1/2 and all of its budget).',
+        '',
+        '| regime | family | method | rollouts to threshold | reached | progress at 60 / 120 / 240 |',
+        '|---|---|---|---|---|---|',
+    ]
+    for regime, by_family in (('robot', families['families']), ('thesis', families.get('thesis', {}))):
+        for family, summary in by_family.items():
+            for method, info in summary.items():
+                if not isinstance(info, dict) or 'rollouts_to_threshold' not in info:
+                    continue
+                hits, progress = info['rollouts_to_threshold'], info['progress']
+                shown = ['∞' if hits[k] is None else f'{hits[k]:.0f}' for k in ('median', 'q25', 'q75')]
+                at = ' / '.join(f'{v["median"]:.2f} ({v["q25"]:.2f}-{v["q75"]:.2f})' for v in progress.values())
+                lines.append(
+                    f'| {regime} | {family} | {method} | {shown[0]} ({shown[1]}-{shown[2]}) | '
+                    f'{hits["reached_fraction"]:.0%} | {at} |'
+                )
+    return lines
 
 
 def markdown(info: dict, table: list[dict], timings: dict) -> str:
@@ -213,14 +248,28 @@ def markdown(info: dict, table: list[dict], timings: dict) -> str:
             f'| {row["what"]} | {row["target"]} | {row["measured"]} | {row["baseline"]} | '
             f'{row["ratio"]} | {"yes" if row["met"] else "**missed**"} |'
         )
+    lines += families_table(load('families.json'))
     lines += ['', 'Wall time per benchmark: ' + ', '.join(f'{k} {v:.0f} s' for k, v in timings.items()), '']
     return '\n'.join(lines)
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        '--only',
+        nargs='+',
+        metavar='SCRIPT',
+        help="run these benchmarks only; the summary keeps the others' last results",
+    )
+    only = parser.parse_args().only
+    unknown = set(only or ()) - {script for script, _ in BENCHMARKS}
+    if unknown:
+        parser.error(f'unknown benchmarks {sorted(unknown)}')
     RESULTS.mkdir(exist_ok=True)
     timings, failures = {}, []
     for script, args in BENCHMARKS:
+        if only and script not in only:
+            continue
         label = ' '.join([script, *args])
         print(f'== {label}', flush=True)
         start = time.monotonic()
@@ -228,6 +277,8 @@ def main() -> int:
         timings[label] = time.monotonic() - start
         if code != 0:
             failures.append(f'{label} (exit {code})')
+    if only:  # the other benchmarks' timings are those of their last run
+        timings = {**load('summary.json').get('timings_s', {}), **timings}
     info, table = machine(), rows()
     (RESULTS / 'summary.json').write_text(
         json.dumps({'machine': info, 'rows': table, 'timings_s': timings, 'failures': failures}, indent=2)

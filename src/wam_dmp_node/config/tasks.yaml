@@ -55,6 +55,13 @@ tasks:
     arms: [left]
     # latent_dims 2: the via-point offsets differ per joint while the demo
     # moves all joints alike, so r = 1 cannot reach it (docs/design.md §6).
+    # sigma0^2 of the robot regime: the best of the grid for plain REPS (and for the
+    # coordination matrix's latent weights) on the task family's tuning variants
+    # (benchmarks/results/families_tuning.json; docs/design.md §12.2).
+    regimes:
+      robot:
+        sigma0_sq_full: 300.0
+        sigma0_sq_latent: 300.0
     params:
       via_point: [0.4, 0.7, 0.5, 0.45, 0.3, 0.6, 0.55]   # thesis Q1
       via_step: 49                # thesis t1 = 50 (MATLAB row 50, t = 0.49 s)
@@ -87,6 +94,13 @@ tasks:
       # 10000 is also REPS's best, coordination's is 20000 (10000 beats 1000).
       sigma0_sq_full: 10000.0
       sigma0_sq_latent: 10000.0
+    # sigma0^2 of the robot regime: the best of the grid for plain REPS (and for the
+    # coordination matrix's latent weights) on the task family's tuning variants
+    # (benchmarks/results/families_tuning.json; docs/design.md §12.2).
+    regimes:
+      robot:
+        sigma0_sq_full: 3000.0
+        sigma0_sq_latent: 3000.0
     params:
       learners: [left]
       # Qg = demo midpoint at tg + offsets (0, .08, .05), (.06, .10, .08), (-.05, .06, -.04):
@@ -153,6 +167,14 @@ tasks:
       sigma0_sq_full: 1000.0
       latent_dims: 4              # thesis bimanual script: r = 4 for the stacked 14 DOF
       leader_latent_dims: 2       # of {2, 3, 4, 7}: r_l = 2 learns fastest here
+    # sigma0^2 of the robot regime: the best of the grid for plain REPS (and for the
+    # coordination matrix's latent weights) on the task family's tuning variants
+    # (benchmarks/results/families_tuning.json; docs/design.md §12.2).
+    regimes:
+      robot:
+        sigma0_sq_full: 30.0
+        sigma0_sq_latent: 30.0
+        # symmetric learning alike: 0.79-0.81 of the way at 240 rollouts for sigma0^2 3-100
     params:
       # left via-points = left demo flange at via_steps + offsets (.04, .08, .06),
       # (.05, .10, .08), (.03, .06, -.04); the right ones are their mirror images.

@@ -132,6 +132,15 @@ class PhysicsLoop:
     def alive(self) -> bool:
         return self._proc is not None and self._proc.is_alive()
 
+    def exit_description(self) -> str:
+        """How the physics process ended: its exit code, or the signal that ended it."""
+        code = None if self._proc is None else self._proc.exitcode
+        if code is None:
+            return 'still running'
+        if code < 0:
+            return f'killed by signal {signal.Signals(-code).name}'
+        return f'exit code {code}'
+
     def send(self, *command) -> None:
         """Queue a command for the loop (applied at the start of its next tick)."""
         with self._send_lock:

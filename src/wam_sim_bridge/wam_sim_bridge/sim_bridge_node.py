@@ -324,7 +324,7 @@ class SimBridgeNode(Node):
 
     def _watch_loop(self) -> None:
         if self.exit_code is None and not self._loop.alive():
-            self.get_logger().error('the physics process ended; sim_bridge stops')
+            self.get_logger().error(f'the physics process ended ({self._loop.exit_description()}); sim_bridge stops')
             self.exit_code = 1
 
     # --- model -------------------------------------------------------------------------------
