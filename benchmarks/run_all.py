@@ -24,7 +24,7 @@ BENCHMARKS = [  # script, arguments
     ('bench_dmp_rollouts.py', []),
     ('bench_episode.py', []),
     ('bench_sim_rollouts.py', []),
-    ('bench_joint_state_lateness.py', ['--seconds', '30']),
+    ('bench_joint_state_lateness.py', ['--seconds', '20']),
     ('bench_recorder.py', ['--duration', '60']),
     ('bench_efficiency.py', []),
     ('bench_families.py', []),

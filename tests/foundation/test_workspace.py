@@ -78,6 +78,7 @@ def test_interfaces_installed_and_start_episode_fields():
         'epsilon': 'double',
         'backend': 'string',
         'seed': 'uint32',
+        'regime': 'string',
         'resume_from': 'string',
     }
     assert StartEpisode.Response.get_fields_and_field_types() == {
