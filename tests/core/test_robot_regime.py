@@ -187,3 +187,11 @@ def test_symmetric_learning_beats_no_reduction_on_few_rollouts(variant_seed):
     plain, _ = _final_and_demo('symmetric_via_points', variant_seed, sigma0_sq=30.0)
     # by at least 5 % of the demonstration's reward (measured: 7.5-15 %)
     assert symmetric - plain > 0.05 * abs(demo), (symmetric, plain, demo)
+
+
+def test_records_count_each_updates_own_rollouts_when_the_previous_are_reused():
+    fields = dict(**variant('via_point', 4).config_fields(), regime='robot', sigma0_sq=300.0)
+    records = Episode(EpisodeConfig(**fields)).run()
+    assert all(r.num_valid == 12 for r in records)
+    alone = Episode(EpisodeConfig(**fields, reuse=False)).run()
+    assert records[1].mean_reward != alone[1].mean_reward  # the second update did weigh the first's rollouts in

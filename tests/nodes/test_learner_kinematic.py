@@ -129,3 +129,27 @@ def test_shutdown_during_an_episode_keeps_its_files(cell_client, processes, tmp_
     result = json.loads((folder / 'result.json').read_text())
     assert result['state'] == 'cancelled' and result['updates_done'] >= 3
     assert (folder / 'checkpoint.npz').is_file()
+
+
+@pytest.mark.parametrize('algorithm', ['pi-bb', 'cma-es'])
+def test_robot_regime_peers_through_the_graph_equal_the_core_loop(learner, algorithm):
+    fields = dict(task='via_point', algorithm=algorithm, regime='robot', num_updates=4, seed=5)
+    response = learner.call('learn', **fields)
+    assert response.accepted, response.message
+    result = learner.wait_result(response.episode_id, 60.0)
+    assert result.state == 'succeeded', result.message
+    core = Episode(EpisodeConfig(**fields))
+    expected = np.array([r.mean_reward for r in core.run()])
+    np.testing.assert_allclose(result.mean_rewards, expected, rtol=0, atol=1e-9)
+    folder = pathlib.Path(result.output_dir)
+    config = json.loads((folder / 'config.json').read_text())
+    assert (config['algorithm'], config['rollouts_per_update'], config['reuse']) == (
+        algorithm,
+        12,
+        algorithm != 'cma-es',
+    )
+    # cma-es keeps its optimizer's state: no checkpoint, and nothing to resume from
+    assert (folder / 'checkpoint.npz').is_file() == (algorithm != 'cma-es')
+    if algorithm == 'cma-es':
+        refused = learner.call('learn', resume_from=str(folder))
+        assert not refused.accepted and refused.message

@@ -449,7 +449,10 @@ class LearnerNode(Node):
         result.stamp = self.get_clock().now().to_msg()
         with self._lock:  # free before announcing: whoever reads the result may start the next episode
             self._running = None
-        self._publish_progress(running, last, state, message)
+        try:
+            self._publish_progress(running, last, state, message)
+        except Exception:  # noqa: BLE001 - the result below must still go out
+            self.get_logger().error(traceback.format_exc())
         if self.context.ok():
             self.result_pub.publish(result)
         self.get_logger().info(

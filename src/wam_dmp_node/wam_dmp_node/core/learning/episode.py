@@ -391,7 +391,8 @@ class Episode:
             kl=float(info.kl),
             ess=float(info.ess),
             eta_at_bound=bool(info.eta_at_bound),
-            num_valid=int(info.num_valid),
+            # this update's own rollouts: re-used ones were counted by the update before
+            num_valid=int(np.isfinite(batch.rewards).sum()),
             elapsed=self._elapsed,
         )
         self.records.append(record)
