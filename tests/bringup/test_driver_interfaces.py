@@ -83,6 +83,8 @@ class _Arms:
     def __init__(self, node) -> None:
         self.latest: dict = {}
         self.stamps: dict = {}  # the newest relayed stamp (s)
+        self.driver_now = 0.0  # the newest stamp of the driver's own left joint_states (s): sim time, not relayed
+        self.last_command = float('nan')  # driver_now when the driver's last left command was seen
         for arm in ARMS:
             node.create_subscription(
                 JointState, f'/{arm}/wam/joint_states', lambda m, arm=arm: self._on(arm, m), NEWEST
@@ -103,17 +105,22 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     arms = _Arms(ros_node)
     # The driver side, seen by the test: its joint_states and command stream.
     driver_stamps, commands = [], []
+
+    def _driver_state(stamp: float) -> None:
+        driver_stamps.append(stamp)
+        arms.driver_now = stamp
+
     state_topic = spec.resolve('left', spec.joint_states, DEFAULT_DRIVER_NAMESPACES)
     ros_node.create_subscription(
         JointState,
         state_topic,
-        lambda m: driver_stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
+        lambda m: _driver_state(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
         NEWEST,
     )
     ros_node.create_subscription(
         interface_class(spec.command_type),
         spec.resolve('left', spec.command, DEFAULT_DRIVER_NAMESPACES),
-        commands.append,
+        lambda m: (commands.append(m), setattr(arms, 'last_command', arms.driver_now)),
         NEWEST,
     )
     # One worker-free bridge (its only child process is the physics loop, stopped below), its arms
@@ -261,17 +268,24 @@ def _spin_for(seconds: float, spin) -> None:
 def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs) -> None:
     """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal.
 
-    Judged on the relayed states' stamps (sim time): on a loaded machine they reach the test late.
+    Judged on the relayed states' stamps (sim time): on a loaded machine they reach the test late, so
+    the stop's sim time is also taken from the driver's own joint_states, which are not relayed (one
+    fresh-clone run saw the arm move 0.013 rad in the window; a lagging relay is suspected, not proven:
+    the message now tells the lag and when the last set-point reached the driver).
     """
     assert wait_until(stopped, 15.0, spin), logs()  # a dead commander's lease: 6 s
-    # The driver's own command timeout (0.5 s at most) then holds; 1.5 s also covers the relay's lag.
-    seen = arms.stamps['left']
+    # The driver's own command timeout (0.5 s at most) then holds; 1.5 s covers it.
+    lag = arms.driver_now - arms.stamps['left']
+    seen = max(arms.stamps['left'], arms.driver_now)
     assert wait_until(lambda: arms.stamps['left'] >= seen + 1.5, 30.0, spin), 'sim time stalled'
     before, held_from = arms.latest['left'].copy(), arms.stamps['left']
     assert wait_until(lambda: arms.stamps['left'] >= held_from + 0.6, 30.0, spin), 'sim time stalled'
     moved = float(np.max(np.abs(arms.latest['left'] - before)))
     progress = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
-    assert moved < 2e-3 and progress < 0.6, f'moved {moved} rad in 0.6 s, {progress:.0%} of the way\n{logs()}'
+    assert moved < 2e-3 and progress < 0.6, (
+        f'moved {moved} rad in 0.6 s, {progress:.0%} of the way; the relay {lag:.3f} s behind the driver at the '
+        f'stop (sim {seen:.3f} s), the last set-point seen at sim {arms.last_command:.3f} s\n{logs()}'
+    )
 
 
 def _safety_stops(ros_node, processes, bridge, cell, commander, arms, spin, logs) -> None:
