@@ -77,6 +77,13 @@ def bridge(tmp_path_factory):
             30.0,
             poll=lambda: client.executor.spin_once(timeout_sec=0.05),
         ), group.log(proc)
+        # A command published before the bridge's reader is matched is lost (a run under two CPU hogs
+        # lost the first one: no rejection came).
+        assert wait_until(
+            lambda: client.pub.get_subscription_count() > 0,
+            30.0,
+            poll=lambda: client.executor.spin_once(timeout_sec=0.05),
+        ), group.log(proc)
         yield group, proc, client
     finally:
         client.close()
