@@ -49,25 +49,25 @@ SIGMA0_GRID = (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0)
 ELITENESS_GRID = (5.0, 10.0, 20.0)
 BUDGET_POINTS = (60, 120, 240)
 
+# The coordination families' methods: plain, with the coordination matrix (adaptive and the
+# thesis's fixed r), and the tuned peers.
+COORDINATION_METHODS = {
+    'reps': dict(algorithm='reps'),
+    'reps+coordination(adaptive)': dict(algorithm='reps', reduction='coordination'),
+    'reps+coordination(thesis r)': dict(algorithm='reps', reduction='coordination', explained_variance=0.0),
+    'pi-bb': dict(algorithm='pi-bb'),
+    'pi-bb+coordination(adaptive)': dict(algorithm='pi-bb', reduction='coordination'),
+    'cma-es': dict(algorithm='cma-es'),
+}
 # family -> method -> EpisodeConfig fields besides the variant's, the regime and sigma0^2.
 METHODS = {
+    # via_point also measures the re-use of the previous update's rollouts against none
     'via_point': {
-        'reps': dict(algorithm='reps'),
+        'reps': COORDINATION_METHODS['reps'],
         'reps (no re-use)': dict(algorithm='reps', reuse=False),
-        'reps+coordination(adaptive)': dict(algorithm='reps', reduction='coordination'),
-        'reps+coordination(thesis r)': dict(algorithm='reps', reduction='coordination', explained_variance=0.0),
-        'pi-bb': dict(algorithm='pi-bb'),
-        'pi-bb+coordination(adaptive)': dict(algorithm='pi-bb', reduction='coordination'),
-        'cma-es': dict(algorithm='cma-es'),
+        **{m: f for m, f in COORDINATION_METHODS.items() if m != 'reps'},
     },
-    'midpoint_via_points': {
-        'reps': dict(algorithm='reps'),
-        'reps+coordination(adaptive)': dict(algorithm='reps', reduction='coordination'),
-        'reps+coordination(thesis r)': dict(algorithm='reps', reduction='coordination', explained_variance=0.0),
-        'pi-bb': dict(algorithm='pi-bb'),
-        'pi-bb+coordination(adaptive)': dict(algorithm='pi-bb', reduction='coordination'),
-        'cma-es': dict(algorithm='cma-es'),
-    },
+    'midpoint_via_points': dict(COORDINATION_METHODS),
     'symmetric_via_points': {
         'reps': dict(algorithm='reps'),
         'reps+symmetry(adaptive)': dict(algorithm='reps', reduction='symmetry'),
