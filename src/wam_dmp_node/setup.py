@@ -31,6 +31,8 @@ setup(
             'replay = wam_dmp_node.nodes.replay_node:main',
             'wam-learn = wam_dmp_node.cli.learn_cli:main',
             'wam-convert-thesis = wam_dmp_node.cli.convert_cli:main',
+            'wam-recover = wam_dmp_node.cli.recover_cli:main',
+            'wam-plot = wam_dmp_node.cli.plot_cli:main',
         ],
     },
 )

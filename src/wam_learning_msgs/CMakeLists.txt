@@ -5,8 +5,10 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(trajectory_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "action/LearnEpisode.action"
   "msg/BimanualTrajectory.msg"
   "msg/DmpParameters.msg"
   "msg/EpisodeProgress.msg"
@@ -19,7 +21,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/MoveToJoints.srv"
   "srv/StartEpisode.srv"
   "srv/StartRecording.srv"
-  DEPENDENCIES builtin_interfaces trajectory_msgs
+  DEPENDENCIES builtin_interfaces trajectory_msgs action_msgs
 )
 
 # The workspace runs on the ROS 2 wheels of a Python venv: sourcing the overlay puts that

@@ -14,6 +14,7 @@ PACKAGES = (
     'wam_srvs',
     'control_msgs',
     'controller_manager_msgs',
+    'tf2_msgs',
     'wam_cell_description',
     'wam_dmp_node',
     'wam_sim_bridge',
@@ -21,7 +22,7 @@ PACKAGES = (
     'wam_bringup',
 )
 EXECUTABLES = {
-    'wam_dmp_node': ('learner', 'dmp', 'recorder', 'replay'),
+    'wam_dmp_node': ('learner', 'dmp', 'recorder', 'replay', 'wam-recover', 'wam-plot'),
     'wam_sim_bridge': ('sim_bridge', 'virtual_teacher'),
     'wam_driver_adapter': ('driver_adapter',),
     'wam_bringup': ('cell',),

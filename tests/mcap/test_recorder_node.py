@@ -3,25 +3,41 @@
 import os
 import re
 import signal
+import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from joint_state_publisher import expected_pose, expected_values
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from ros_harness import ProcessGroup, wait_until
+from ros_harness import ProcessGroup, executable, wait_until
 from ros_helpers import call, spin_for, start_publisher
 from rosbags.highlevel import AnyReader
+from scipy.spatial.transform import Rotation
 from std_srvs.srv import Trigger
 
-from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles
+from wam_cell_description.frames import joint_transforms
+from wam_dmp_node.core.files.mcap_qos import DEFAULT_QOS_PROFILE, parse_qos_profiles
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 from wam_learning_msgs.srv import StartRecording
 
 ARMS = ['left', 'right']
 JS = [f'/{a}/wam/joint_states' for a in ARMS]
 POSE = [f'/{a}/wam/pose' for a in ARMS]
+FRAMES = ['/tf', '/tf_static', '/robot_description']
+
+
+def check_arm_tf(msg, arm: str, positions) -> None:
+    """A recorded /tf of one arm equals its joint transforms for ``positions`` (to 1e-9)."""
+    expected = joint_transforms(arm, np.array(positions))
+    assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == [(e.parent, e.child) for e in expected]
+    for t, e in zip(msg.transforms, expected):
+        r, p = t.transform.rotation, t.transform.translation
+        matrix = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
+        assert np.abs(matrix - e.matrix[:3, :3]).max() < 1e-9
+        assert np.abs([p.x - e.matrix[0, 3], p.y - e.matrix[1, 3], p.z - e.matrix[2, 3]]).max() < 1e-9
 
 
 @pytest.fixture(scope='module')
@@ -77,16 +93,28 @@ def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp
         assert reader.get_header().profile == 'ros2'
         summary = reader.get_summary()
         schemas = {s.name: s for s in summary.schemas.values()}
-        assert set(schemas) == {'sensor_msgs/msg/JointState', 'geometry_msgs/msg/PoseStamped'}
-        assert all(s.encoding == 'ros2msg' for s in schemas.values())
+        assert set(schemas) == {
+            'sensor_msgs/msg/JointState',
+            'geometry_msgs/msg/PoseStamped',
+            'tf2_msgs/msg/TFMessage',
+            'std_msgs/msg/String',
+        }
+        assert all(s.encoding == 'ros2msg' and s.data for s in schemas.values())
         channels = {c.topic: c for c in summary.channels.values()}
-        assert set(channels) == set(JS + POSE)
+        assert set(channels) == set(JS + POSE + FRAMES)
         for topic, channel in channels.items():
             assert channel.message_encoding == 'cdr'
             offered = parse_qos_profiles(channel.metadata['offered_qos_profiles'])
             expected = 'best_effort' if topic in POSE else 'reliable'
             assert [q['reliability'] for q in offered] == [expected]
+            durability = 'transient_local' if topic in ('/tf_static', '/robot_description') else 'volatile'
+            assert [q['durability'] for q in offered] == [durability]
+            assert set(offered[0]) == set(DEFAULT_QOS_PROFILE)  # every field of the profile
             assert channel.metadata['topic_type_hash'].startswith('RIHS01_')
+        counts = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
+        # One /tf per joint-state sample of each arm; the description and static frames once.
+        assert counts['/tf'] == counts[JS[0]] + counts[JS[1]]
+        assert counts['/tf_static'] == counts['/robot_description'] == 1
         stats = summary.statistics
         assert stats.message_count == count == sum(stats.channel_message_counts.values())
         assert stats.message_start_time < stats.message_end_time
@@ -109,15 +137,27 @@ def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp
         assert {c.topic: c.msgtype for c in bag.connections} == {
             **{t: 'sensor_msgs/msg/JointState' for t in JS},
             **{t: 'geometry_msgs/msg/PoseStamped' for t in POSE},
+            '/tf': 'tf2_msgs/msg/TFMessage',
+            '/tf_static': 'tf2_msgs/msg/TFMessage',
+            '/robot_description': 'std_msgs/msg/String',
         }
-        seen = 0
+        seen, stamps, tfs = 0, {}, []
         for connection, _, raw in bag.messages():
             msg = bag.deserialize(raw, connection.msgtype)
             if connection.topic in JS:
                 k = int(msg.header.frame_id)
-                assert list(msg.position) == expected_values(k, JS.index(connection.topic))[0]
+                arm = JS.index(connection.topic)
+                assert list(msg.position) == expected_values(k, arm)[0]
+                stamps[(ARMS[arm], msg.header.stamp.sec, msg.header.stamp.nanosec)] = k
+            elif connection.topic == '/tf':
+                tfs.append(msg)
             seen += 1
-    assert seen == count
+    assert seen == count and len(tfs) == counts['/tf']
+    for msg in tfs:  # each /tf is that of the joint-state sample with its stamp
+        arm = msg.transforms[0].child_frame_id.split('_')[0]
+        stamp = msg.transforms[0].header.stamp
+        k = stamps[(arm, stamp.sec, stamp.nanosec)]
+        check_arm_tf(msg, arm, expected_values(k, ARMS.index(arm))[0])
 
 
 def test_bad_requests_get_success_false_and_node_keeps_serving(publisher, processes, ros_node, tmp_path):
@@ -182,7 +222,7 @@ def test_signal_finishes_a_complete_file(publisher, processes, ros_node, tmp_pat
         assert ks == list(range(ks[0], ks[0] + len(ks)))
 
 
-def test_sigkill_loses_at_most_the_last_second(publisher, processes, ros_node, tmp_path):
+def test_sigkill_loses_at_most_the_last_second_and_the_file_is_recovered(publisher, processes, ros_node, tmp_path):
     proc = start_recorder(processes, tmp_path)
     path = tmp_path / 'killed.mcap'
     response = call(ros_node, StartRecording, '/recorder/start', start_request(str(path), JS))
@@ -195,14 +235,57 @@ def test_sigkill_loses_at_most_the_last_second(publisher, processes, ros_node, t
     info = read_info(path)
     assert not info.complete
     messages = list(read_messages(path))
+    kept = {}
     for a, topic in enumerate(JS):
         ks = check_joint_states(messages, topic, a)
         assert ks == list(range(ks[0], ks[0] + len(ks)))
         stamps = [m.message.header.stamp for m in messages if m.topic == topic]
         newest = max(s.sec + s.nanosec * 1e-9 for s in stamps)
         # Contiguous up to a message published within the last second before the kill:
-        # every older message was recovered.
+        # every message published from the first recorded one to a second before the kill is here.
         assert newest >= killed_at - 1.0
+        kept[topic] = ks
+    counts = {topic: sum(1 for m in messages if m.topic == topic) for topic in info.channels}
+    # A sample's /tf follows it into the file: the kill may leave the last one of each arm without it.
+    assert 0 <= sum(counts[t] for t in JS) - counts['/tf'] <= len(JS)
+    # Neither independent reader opens the file as the kill left it.
+    with pytest.raises(Exception):
+        with AnyReader([path]) as bag:
+            list(bag.messages())
+
+    recovered = tmp_path / 'recovered' / 'killed.mcap'
+    recovered.parent.mkdir()
+    done = subprocess.run(
+        [str(executable('wam_dmp_node', 'wam-recover')), str(path), '--output', str(recovered)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert f'recovered {sum(counts.values())} messages' in done.stdout
+    check_recovered(recovered, counts, kept)
+
+    # A recorder started on the folder makes the file itself complete.
+    start_recorder(processes, tmp_path)
+    assert wait_until(lambda: read_info(path).complete, 30.0), 'the recorder did not recover the file'
+    check_recovered(path, counts, kept)
+
+
+def check_recovered(path: Path, counts: dict, kept: dict) -> None:
+    """A complete file with every message of the cut-short one, read by both independent readers."""
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        by_topic = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
+        assert by_topic == counts
+        assert sum(1 for _ in reader.iter_decoded_messages()) == sum(counts.values())
+    with AnyReader([path]) as bag:
+        ks = {topic: [] for topic in JS}
+        for connection, _, raw in bag.messages():
+            if connection.topic in JS:
+                ks[connection.topic].append(int(bag.deserialize(raw, connection.msgtype).header.frame_id))
+        assert bag.message_count == sum(counts.values())
+    assert ks == kept
 
 
 def test_autostart_records_the_default_topics_until_stopped(processes, ros_node, tmp_path):
@@ -223,6 +306,6 @@ def test_autostart_records_the_default_topics_until_stopped(processes, ros_node,
     assert stop.success, stop.message
     (path,) = tmp_path.glob('demo_*.mcap')
     info = read_info(path)
-    assert info.complete and set(info.channels) == set(JS + POSE), processes.log(proc)
+    assert info.complete and set(info.channels) == set(JS + POSE + FRAMES), processes.log(proc)
     assert all(info.message_counts[topic] > 0 for topic in JS + POSE), info.message_counts
     assert processes.stop(proc, signal.SIGINT, timeout=10.0) == 0

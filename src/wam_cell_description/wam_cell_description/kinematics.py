@@ -66,6 +66,19 @@ _SIN_ALPHA = np.sin(DH_ALPHA)
 _COS_ALPHA = np.cos(DH_ALPHA)
 
 
+def _fixed_parts() -> np.ndarray:
+    c, s = np.cos(DH_ALPHA), np.sin(DH_ALPHA)
+    F = np.tile(np.eye(4), (7, 1, 1))
+    F[:, 1, 1], F[:, 1, 2], F[:, 2, 1], F[:, 2, 2] = c, -s, s, c
+    F[:, 0, 3], F[:, 2, 3] = DH_A, DH_D
+    return F
+
+
+# F_i = Tz(d_i) Tx(a_i) Rx(alpha_i), the part of A_i = Rz(q_i) F_i that does not move (shape (7, 4, 4)).
+DH_FIXED_PARTS = _fixed_parts()
+DH_FIXED_PARTS.setflags(write=False)
+
+
 def _as_q(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.ndim == 0 or q.shape[-1] != 7:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kinematics as kin
+from .frames import WORLD_FRAME
 
 # Continuous joint torque (Nm) = motor continuous torque x transmission ratio,
 # docs/design.md §3.3 (J2/J3 and J5/J6 share differentials; each is given its own bound).
@@ -34,11 +35,7 @@ def _fmt(v: np.ndarray | list[float] | tuple[float, ...]) -> str:
 
 def _fixed_part(i: int) -> np.ndarray:
     """Tz(d_i) Tx(a_i) Rx(alpha_i): DH transform A_i without its joint rotation."""
-    c, s = np.cos(kin.DH_ALPHA[i]), np.sin(kin.DH_ALPHA[i])
-    T = np.eye(4)
-    T[:3, :3] = [[1, 0, 0], [0, c, -s], [0, s, c]]
-    T[:3, 3] = [kin.DH_A[i], 0.0, kin.DH_D[i]]
-    return T
+    return kin.DH_FIXED_PARTS[i]
 
 
 def physical_inertia(inertia: np.ndarray) -> np.ndarray:
@@ -71,67 +68,71 @@ def _inertial_xml(i: int) -> str:
     )
 
 
-def _segment_geometry(start: np.ndarray, end: np.ndarray, radius: float) -> tuple[str, str]:
-    """(origin, geometry) XML of a capsule from start to end, or a sphere when they coincide."""
+def _segment_shapes(start: np.ndarray, end: np.ndarray, radius: float, capsule: bool) -> list[tuple[str, str]]:
+    """(origin, geometry) XML of the rounded segment from start to end.
+
+    One ``<capsule>`` (the physics engine's extension of URDF) or, in standard URDF shapes, the
+    same solid as a cylinder with a sphere at each end; a sphere when start and end coincide.
+    """
     axis = end - start
     length = float(np.linalg.norm(axis))
     if length < 1e-6:
-        return f'<origin xyz="{_fmt(start)}"/>', f'<sphere radius="{radius:.6g}"/>'
+        return [(f'<origin xyz="{_fmt(start)}"/>', f'<sphere radius="{radius:.6g}"/>')]
     u = axis / length
-    # Rotate the capsule's z axis onto u: pitch about y then yaw about z.
+    # Rotate the segment's z axis onto u: pitch about y then yaw about z.
     pitch = float(np.arccos(np.clip(u[2], -1.0, 1.0)))
     yaw = float(np.arctan2(u[1], u[0]))
-    mid = (start + end) / 2
-    return (
-        f'<origin xyz="{_fmt(mid)}" rpy="0 {pitch:.12g} {yaw:.12g}"/>',
-        f'<capsule radius="{radius:.6g}" length="{length:.6g}"/>',
-    )
+    along = f'<origin xyz="{_fmt((start + end) / 2)}" rpy="0 {pitch:.12g} {yaw:.12g}"/>'
+    if capsule:
+        return [(along, f'<capsule radius="{radius:.6g}" length="{length:.6g}"/>')]
+    return [
+        (along, f'<cylinder radius="{radius:.6g}" length="{length:.6g}"/>'),
+        (f'<origin xyz="{_fmt(start)}"/>', f'<sphere radius="{radius:.6g}"/>'),
+        (f'<origin xyz="{_fmt(end)}"/>', f'<sphere radius="{radius:.6g}"/>'),
+    ]
 
 
-def _shape_xml(origin: str, geometry: str, material: str, rgba: str) -> str:
-    return (
+def _shapes_xml(shapes: list[tuple[str, str]], material: str, rgba: str) -> str:
+    return ''.join(
         f'    <visual>{origin}<geometry>{geometry}</geometry>'
         f'<material name="{material}"><color rgba="{rgba}"/></material></visual>\n'
         f'    <collision>{origin}<geometry>{geometry}</geometry></collision>\n'
+        for origin, geometry in shapes
     )
 
 
-def wam_urdf(name: str = 'wam') -> str:
-    """URDF text of one WAM: links ``wam_base``, ``wam_link1..7``, ``wam_flange``; joints ``wam_j1..7``.
-
-    Joint limits are the WAM manual's (docs/design.md §3.1), velocity limits the
-    practical ones, effort limits EFFORT_LIMITS. Joint damping and friction
-    are zero so the model matches its own inverse dynamics.
-    """
-    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">\n']
-    base_geom = (
-        f'<origin xyz="0 0 {-BASE_HEIGHT / 2 - 0.06:.6g}"/>',
-        f'<cylinder radius="{BASE_RADIUS:g}" length="{BASE_HEIGHT - 0.12:.6g}"/>',
-    )
-    parts.append(
-        '  <link name="wam_base">\n'
+def _arm_xml(prefix: str, capsules: bool) -> str:
+    """Links ``{prefix}wam_base``, ``{prefix}wam_link1..7``, ``{prefix}wam_flange`` and their joints."""
+    base_shape = [
+        (
+            f'<origin xyz="0 0 {-BASE_HEIGHT / 2 - 0.06:.6g}"/>',
+            f'<cylinder radius="{BASE_RADIUS:g}" length="{BASE_HEIGHT - 0.12:.6g}"/>',
+        )
+    ]
+    parts = [
+        f'  <link name="{prefix}wam_base">\n'
         '    <inertial><origin xyz="0 0 -0.2"/><mass value="9.97"/>'
         '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.05"/></inertial>\n'
-        + _shape_xml(*base_geom, 'base_grey', '0.3 0.3 0.3 1')
+        + _shapes_xml(base_shape, 'base_grey', '0.3 0.3 0.3 1')
         + '  </link>\n'
-    )
-    parent = 'wam_base'
+    ]
+    parent = f'{prefix}wam_base'
     parent_T = np.eye(4)
     for i in range(7):
-        link = f'wam_link{i + 1}'
+        link = f'{prefix}wam_link{i + 1}'
         T = _fixed_part(i)
-        start, end = np.zeros(3), T[:3, 3]
         parts.append(
             f'  <link name="{link}">\n'
             + _inertial_xml(i)
-            + _shape_xml(*_segment_geometry(start, end, LINK_RADII[i]), 'link_silver', '0.75 0.75 0.78 1')
+            + _shapes_xml(
+                _segment_shapes(np.zeros(3), T[:3, 3], LINK_RADII[i], capsules), 'link_silver', '0.75 0.75 0.78 1'
+            )
             + '  </link>\n'
         )
-        rpy = _rpy(parent_T[:3, :3])
         parts.append(
-            f'  <joint name="{kin.JOINT_NAMES[i]}" type="revolute">\n'
+            f'  <joint name="{prefix}{kin.JOINT_NAMES[i]}" type="revolute">\n'
             f'    <parent link="{parent}"/><child link="{link}"/>\n'
-            f'    <origin xyz="{_fmt(parent_T[:3, 3])}" rpy="{_fmt(rpy)}"/>\n'
+            f'    <origin xyz="{_fmt(parent_T[:3, 3])}" rpy="{_fmt(_rpy(parent_T[:3, :3]))}"/>\n'
             '    <axis xyz="0 0 1"/>\n'
             f'    <limit lower="{kin.JOINT_LOWER[i]:.12g}" upper="{kin.JOINT_UPPER[i]:.12g}" '
             f'effort="{EFFORT_LIMITS[i]:.12g}" velocity="{kin.VELOCITY_LIMITS[i]:.12g}"/>\n'
@@ -140,16 +141,48 @@ def wam_urdf(name: str = 'wam') -> str:
         )
         parent, parent_T = link, T
     parts.append(
-        '  <link name="wam_flange">\n'
+        f'  <link name="{prefix}wam_flange">\n'
         f'    <inertial><mass value="{_FLANGE_MASS}"/>'
         '<inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" iyz="0" izz="1e-7"/></inertial>\n'
         '  </link>\n'
-        '  <joint name="wam_flange_joint" type="fixed">\n'
-        '    <parent link="wam_link7"/><child link="wam_flange"/>\n'
+        f'  <joint name="{prefix}wam_flange_joint" type="fixed">\n'
+        f'    <parent link="{prefix}wam_link7"/><child link="{prefix}wam_flange"/>\n'
         f'    <origin xyz="{_fmt(parent_T[:3, 3])}" rpy="{_fmt(_rpy(parent_T[:3, :3]))}"/>\n'
         '  </joint>\n'
-        '</robot>\n'
     )
+    return ''.join(parts)
+
+
+def wam_urdf(name: str = 'wam') -> str:
+    """URDF text of one WAM for the physics: links ``wam_base``, ``wam_link1..7``, ``wam_flange``; joints ``wam_j1..7``.
+
+    Joint limits are the WAM manual's (docs/design.md §3.1), velocity limits the
+    practical ones, effort limits EFFORT_LIMITS. Joint damping and friction
+    are zero so the model matches its own inverse dynamics. Links are capsules.
+    """
+    return f'<?xml version="1.0"?>\n<robot name="{name}">\n' + _arm_xml('', capsules=True) + '</robot>\n'
+
+
+def cell_urdf(cell: kin.Cell | None = None, name: str = 'wam_cell') -> str:
+    """URDF text of the two-arm cell (docs/design.md §3.4), in standard URDF shapes only.
+
+    The root link ``world`` is the left base frame; each arm's links and joints are those of
+    :func:`wam_urdf` with the prefix ``left_`` or ``right_`` (``left_wam_link3``,
+    ``right_wam_j1``), and the fixed joint ``<arm>_wam_base_joint`` places its base where the
+    cell does.
+    """
+    cell = kin.Cell() if cell is None else cell
+    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">\n  <link name="{WORLD_FRAME}"/>\n']
+    for arm in kin.ARMS:
+        base = cell.base(arm)
+        parts.append(
+            f'  <joint name="{arm}_wam_base_joint" type="fixed">\n'
+            f'    <parent link="{WORLD_FRAME}"/><child link="{arm}_wam_base"/>\n'
+            f'    <origin xyz="{_fmt(base[:3, 3])}" rpy="{_fmt(_rpy(base[:3, :3]))}"/>\n'
+            '  </joint>\n'
+        )
+        parts.append(_arm_xml(f'{arm}_', capsules=False))
+    parts.append('</robot>\n')
     return ''.join(parts)
 
 

@@ -5,6 +5,7 @@ string STATE_SUCCEEDED = "succeeded"
 string STATE_FAILED = "failed"
 string STATE_CANCELLED = "cancelled"
 string STATE_IDLE = "idle"
+string STATE_REFUSED = "refused"  # a LearnEpisode goal the learner did not start (in action results only)
 
 builtin_interfaces/Time stamp
 string episode_id

@@ -2,7 +2,7 @@
 
 builtin_interfaces/Time stamp
 string episode_id
-string state                   # succeeded | failed | cancelled (EpisodeProgress.STATE_*)
+string state                   # succeeded | failed | cancelled, or refused for a LearnEpisode goal not started (EpisodeProgress.STATE_*)
 string message                 # why it ended
 string task
 string algorithm               # reps | wmlps | pi-bb | cma-es

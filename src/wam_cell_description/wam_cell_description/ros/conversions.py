@@ -12,12 +12,16 @@ from typing import Sequence
 import numpy as np
 from builtin_interfaces.msg import Duration as DurationMsg
 from builtin_interfaces.msg import Time as TimeMsg
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Path
 from rclpy.duration import Duration
+from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from tf2_msgs.msg import TFMessage
+from wam_cell_description.frames import JOINT_TRANSLATIONS, ArmFrames
 
 
 def interface_class(type_name: str) -> type:
@@ -136,6 +140,45 @@ def joint_state_arrays(msg: JointState, joint_names: Sequence[str]) -> tuple[np.
     q = np.asarray(msg.position, dtype=float)[order]
     qd = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == len(names) else None
     return q, qd
+
+
+def joint_state_sample(data: bytes) -> tuple[list[str], list[float], int]:
+    """(names, positions, header stamp in ns) of a serialized JointState (a raw subscription's bytes)."""
+    msg = deserialize_message(data, JointState)
+    return list(msg.name), list(msg.position), Time.from_msg(msg.header.stamp).nanoseconds
+
+
+class TfEncoder:
+    """Serialized ``tf2_msgs/TFMessage`` of an arm's joint transforms (docs/design.md §10.2).
+
+    One message per arm is kept and only its stamps and rotations change, so a sample costs a few
+    field writes and one serialization.
+    """
+
+    def __init__(self) -> None:
+        self._messages: dict[str, TFMessage] = {}
+
+    def __call__(self, frames: ArmFrames, stamp_ns: int, quaternions: np.ndarray) -> bytes:
+        msg = self._messages.get(frames.arm)
+        if msg is None:
+            msg = self._messages[frames.arm] = self._template(frames)
+        stamp = Time(nanoseconds=int(stamp_ns)).to_msg()
+        for transform, (x, y, z, w) in zip(msg.transforms, quaternions.tolist()):
+            transform.header.stamp = stamp
+            rotation = transform.transform.rotation
+            rotation.x, rotation.y, rotation.z, rotation.w = x, y, z, w
+        return serialize_message(msg)
+
+    @staticmethod
+    def _template(frames: ArmFrames) -> TFMessage:
+        msg = TFMessage()
+        for parent, child, (x, y, z) in zip(frames.parents, frames.children, JOINT_TRANSLATIONS.tolist()):
+            transform = TransformStamped()
+            transform.header.frame_id, transform.child_frame_id = parent, child
+            translation = transform.transform.translation
+            translation.x, translation.y, translation.z = x, y, z
+            msg.transforms.append(transform)
+        return msg
 
 
 def renamed_joint_state(msg: JointState, source_names: Sequence[str], names: Sequence[str]) -> JointState:

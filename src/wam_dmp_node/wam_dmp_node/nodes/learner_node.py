@@ -1,8 +1,10 @@
 """The `learner` node: learning episodes over the ROS graph (docs/design.md §9.2, 9.3, 11).
 
 Services: ~/start_episode (StartEpisode), ~/cancel_episode (CancelEpisode),
-~/get_status (GetEpisodeStatus). Topics: ~/progress (EpisodeProgress, every update),
-~/episode_result (EpisodeResult, latched: transient local, depth 1).
+~/get_status (GetEpisodeStatus). Action: ~/learn (LearnEpisode: the same episode, its progress as
+feedback, its result as result, cancel to stop it). Topics: ~/progress (EpisodeProgress, every
+update), ~/episode_result (EpisodeResult, latched: transient local, depth 1). The service and the
+action share one rule: one episode at a time.
 
 An episode runs in its own thread, so the services answer while it learns. The
 learning itself is core.episode.Episode; this node adds the backend that executes
@@ -18,6 +20,8 @@ import traceback
 from functools import partial
 from pathlib import Path
 
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -42,7 +46,8 @@ from wam_dmp_node.core.learning.episode import Episode
 from wam_dmp_node.core.learning.episode_config import EpisodeConfig, UpdateRecord
 from wam_dmp_node.core.learning.tasks import get_task
 from wam_dmp_node.ros.backends import BackendError, CollisionScreen, RobotBackend, SimBackend
-from wam_dmp_node.ros.conversions import episode_progress_msg, episode_result_msg
+from wam_dmp_node.ros.conversions import episode_progress_msg, episode_result_msg, refused_result_msg
+from wam_learning_msgs.action import LearnEpisode
 from wam_learning_msgs.msg import EpisodeProgress, EpisodeResult
 from wam_learning_msgs.srv import CancelEpisode, GetEpisodeStatus, StartEpisode
 
@@ -70,6 +75,9 @@ class _Running:
         self.demo_time_scale = 1.0
         self.cancel = threading.Event()
         self.thread: threading.Thread | None = None
+        self.goal_handle: ServerGoalHandle | None = None  # the LearnEpisode goal it serves, if any
+        self.result: EpisodeResult | None = None
+        self.finished = threading.Event()  # set once the result is published
 
 
 class LearnerNode(Node):
@@ -201,6 +209,15 @@ class LearnerNode(Node):
         self.create_service(StartEpisode, '~/start_episode', self.start_episode, callback_group=group)
         self.create_service(CancelEpisode, '~/cancel_episode', self.cancel_episode, callback_group=group)
         self.create_service(GetEpisodeStatus, '~/get_status', self.get_status, callback_group=group)
+        self.learn_action = ActionServer(
+            self,
+            LearnEpisode,
+            '~/learn',
+            execute_callback=self.execute_learn_goal,
+            goal_callback=lambda goal: GoalResponse.ACCEPT,  # refused ones are aborted with a reason
+            cancel_callback=self.cancel_learn_goal,
+            callback_group=group,
+        )
         self.get_logger().info(f'learner ready; episodes go to {self.output_dir.resolve()}')
 
     def destroy_node(self) -> None:
@@ -209,17 +226,62 @@ class LearnerNode(Node):
         if running is not None and running.thread is not None:
             running.cancel.set()
             running.thread.join(timeout=SHUTDOWN_WAIT)
+        self.learn_action.destroy()
         super().destroy_node()
 
     # -- services -----------------------------------------------------------
 
     def start_episode(self, request: StartEpisode.Request, response: StartEpisode.Response):
         try:
+            running = self._start(request)
+        except RequestRefused as refusal:
+            return self._refuse(response, str(refusal))
+        response.accepted = True
+        response.episode_id = running.episode_id
+        response.message = self._started_message(running)
+        return response
+
+    def execute_learn_goal(self, goal_handle: ServerGoalHandle) -> LearnEpisode.Result:
+        """Run the goal's episode to its end, its progress as feedback; a refused goal is aborted with the reason."""
+        try:
+            running = self._start(goal_handle.request, goal_handle)
+        except RequestRefused as refusal:
+            self.get_logger().warning(f'learn goal refused: {refusal}')
+            goal_handle.abort()
+            return LearnEpisode.Result(result=refused_result_msg(goal_handle.request.task, str(refusal)))
+        # Bounded waits so that a node shutting down is not held by a goal.
+        while not running.finished.wait(timeout=0.5):
+            if not self.context.ok():
+                break
+        result = running.result or refused_result_msg(goal_handle.request.task, 'the learner shut down')
+        try:
+            if result.state == EpisodeProgress.STATE_SUCCEEDED:
+                goal_handle.succeed()
+            elif result.state == EpisodeProgress.STATE_CANCELLED and goal_handle.is_cancel_requested:
+                goal_handle.canceled()
+            else:
+                goal_handle.abort()
+        except Exception:  # noqa: BLE001 - the goal's state could not change (shutting down): still return
+            self.get_logger().error(traceback.format_exc())
+        return LearnEpisode.Result(result=result)
+
+    def cancel_learn_goal(self, goal_handle: ServerGoalHandle) -> CancelResponse:
+        """Cancel the episode of a running goal (it stops within one batch); other goals end on their own."""
+        running = self._running
+        if running is not None and running.goal_handle is goal_handle:
+            running.cancel.set()
+            self.get_logger().info(f'cancelling {running.episode_id} (its goal asked to)')
+        return CancelResponse.ACCEPT
+
+    def _start(self, request, goal_handle: ServerGoalHandle | None = None) -> _Running:
+        """Start an episode (StartEpisode request or LearnEpisode goal); RequestRefused says why not."""
+        try:
             with self._starting.claim():
                 current = self._running
                 if current is not None:
                     raise RequestRefused(f'episode {current.episode_id} is running; cancel it or wait for its result')
                 running = self._prepare(request)
+                running.goal_handle = goal_handle
                 with self._lock:
                     self._running = running
                     self._last_id = running.episode_id
@@ -227,21 +289,24 @@ class LearnerNode(Node):
                     target=self._run, args=(running,), daemon=True, name=f'episode-{running.episode_id}'
                 )
                 running.thread.start()
+        except RequestRefused:
+            raise
         except (ValueError, OSError, KeyError, MemoryError) as error:
-            return self._refuse(response, str(error) or type(error).__name__)
+            raise RequestRefused(str(error) or type(error).__name__) from None
         except Exception as error:  # noqa: BLE001 - no exception may escape a callback
             self.get_logger().error(traceback.format_exc())
-            return self._refuse(response, f'{type(error).__name__}: {error}')
+            raise RequestRefused(f'{type(error).__name__}: {error}') from None
+        self.get_logger().info(f'episode {running.episode_id} started: {self._started_message(running)}')
+        return running
+
+    @staticmethod
+    def _started_message(running: _Running) -> str:
         config = running.episode.config
-        response.accepted = True
-        response.episode_id = running.episode_id
-        response.message = (
+        return (
             f'{config.task}: {config.method}, {config.num_updates} updates x '
             f'{config.rollouts_per_update} rollouts, backend {running.backend_name}, '
             f'seed {config.seed}; folder {running.folder.folder}'
         )
-        self.get_logger().info(f'episode {running.episode_id} started: {response.message}')
-        return response
 
     def cancel_episode(self, request: CancelEpisode.Request, response: CancelEpisode.Response):
         running = self._running
@@ -455,6 +520,8 @@ class LearnerNode(Node):
             self.get_logger().error(traceback.format_exc())
         if self.context.ok():
             self.result_pub.publish(result)
+        running.result = result
+        running.finished.set()
         self.get_logger().info(
             f'episode {running.episode_id} {state}: {message}; '
             f'reward {result.initial_reward:.5g} -> {result.final_reward:.5g}'
@@ -468,6 +535,8 @@ class LearnerNode(Node):
             running.cancel.set()
             return
         self.progress_pub.publish(msg)
+        if running.goal_handle is not None:
+            running.goal_handle.publish_feedback(LearnEpisode.Feedback(progress=msg))
 
     def _refuse(self, response: StartEpisode.Response, message: str) -> StartEpisode.Response:
         self.get_logger().warning(f'start_episode refused: {message}')

@@ -3,15 +3,18 @@
 Services: ``/recorder/start`` (wam_learning_msgs/StartRecording) and ``/recorder/stop``
 (std_srvs/Trigger, whose message names the file and the message count).  Subscriptions are
 raw (serialized CDR goes straight to the file) with reliability and durability adapted to the
-publishers found in the graph, as rosbag2 does.  SIGINT, SIGTERM and ``stop`` finish a
-complete file; the file is flushed chunk by chunk so that SIGKILL loses at most the last
-``flush_period`` seconds.
+publishers found in the graph, as rosbag2 does.  With an arm's joint states a recording also
+gets ``/robot_description``, ``/tf_static`` and ``/tf`` computed from them (docs/design.md §10.2),
+so a viewer shows both arms move.  SIGINT, SIGTERM and ``stop`` finish a complete file; the file
+is flushed chunk by chunk so that SIGKILL loses at most the last ``flush_period`` seconds, and a
+file left so is made complete when the recorder next starts on its folder (or by ``wam-recover``).
 """
 
 from __future__ import annotations
 
 import importlib
 import sys
+import threading
 import time
 from datetime import datetime
 from functools import partial
@@ -30,10 +33,14 @@ from std_srvs.srv import Trigger
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS
 from wam_cell_description.request_limits import OneAtATime, new_file, short_string
+from wam_cell_description.ros.conversions import TfEncoder, joint_state_sample
 from wam_cell_description.ros.node_main import run_node
-from wam_cell_description.ros.parameters import RequestLimits, declare, declare_string_list
+from wam_cell_description.ros.parameters import RequestLimits, declare, declare_cell, declare_string_list
+from wam_dmp_node.core.files.mcap_recovery import abandoned_recordings, recover_recording
 from wam_dmp_node.core.files.mcap_types import canonical_type_name
 from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
+from wam_dmp_node.core.files.robot_frames import TOPICS as FRAME_TOPICS
+from wam_dmp_node.core.files.robot_frames import RobotFrameWriter, joint_state_arms
 from wam_learning_msgs.srv import StartRecording
 
 DEFAULT_TOPICS = [driver.topic(arm, name) for arm in ARMS for name in (driver.JOINT_STATES, driver.POSE)]
@@ -125,6 +132,24 @@ class RecorderNode(Node):
                 'max_string_length': (4096, 'characters of the path or of a topic name'),
             },
         )
+        self.robot_frames = bool(
+            p(
+                'robot_frames',
+                True,
+                "with an arm's joint states, also record /robot_description, /tf_static and /tf computed from them",
+            )
+        )
+        self.tf_decimation = int(
+            p('tf_decimation', 1, 'one /tf message per this many joint-state samples of an arm', low=1, high=1000)
+        )
+        self.cell = declare_cell(self)
+        recover = bool(
+            p(
+                'recover_on_start',
+                True,
+                'at start-up, make complete (in place) the recordings of output_dir that a killed recorder left',
+            )
+        )
         autostart = bool(p('autostart', False, 'start recording the default topics at start-up'))
 
         self._writer: Optional[McapRecordingWriter] = None
@@ -139,9 +164,23 @@ class RecorderNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_service(StartRecording, '~/start', self._on_start, callback_group=requests)
         self.create_service(Trigger, '~/stop', self._on_stop, callback_group=requests)
+        if recover:
+            # Its own thread: a big file takes seconds, and the services answer meanwhile.
+            threading.Thread(target=self._recover_abandoned, name='recover', daemon=True).start()
         if autostart:
             self._one_shot = self.create_timer(0.0, self._autostart)
         self.get_logger().info(f'recorder ready (output_dir {self.output_dir})')
+
+    def _recover_abandoned(self) -> None:
+        """Recover the recordings of output_dir cut short (a writer holding its file is left alone)."""
+        try:
+            for path in abandoned_recordings(self.output_dir):
+                try:
+                    self.get_logger().info(f'{path} was cut short: {recover_recording(path)}')
+                except (ValueError, OSError) as err:
+                    self.get_logger().warning(f'{path} was cut short and could not be recovered: {err}')
+        except Exception as err:  # noqa: BLE001 -- recovery must not take the recorder down
+            self.get_logger().error(f'recovering {self.output_dir} failed: {err!r}')
 
     # ------------------------------------------------------------------ services
     def _autostart(self) -> None:
@@ -260,6 +299,11 @@ class RecorderNode(Node):
         subscriptions = []
         try:
             self._use_clock = self.get_clock().ros_time_is_active
+            frames = None
+            arms = joint_state_arms(names)
+            if self.robot_frames and arms and not set(FRAME_TOPICS) & set(names):
+                frames = RobotFrameWriter(writer, self.cell, self.tf_decimation, TfEncoder())
+                frames.write_static(self._now_ns())
             for topic in names:
                 type_name, infos = found[topic]
                 type_hash = str(infos[0].topic_type_hash)
@@ -270,7 +314,10 @@ class RecorderNode(Node):
                     type_hash=None if type_hash == 'INVALID' else type_hash,
                 )
                 qos = adapted_qos([i.qos_profile for i in infos], self.queue_depth)
-                callback, attach = self._make_callback(writer, channel)
+                tf_of = None
+                if frames is not None and topic in arms and type_name == 'sensor_msgs/msg/JointState':
+                    tf_of = partial(self._write_tf, frames, arms[topic])
+                callback, attach = self._make_callback(writer, channel, tf_of)
                 subscriptions.append(self.create_subscription(classes[topic], topic, callback, qos, raw=True))
                 attach(subscriptions[-1])
         except Exception:
@@ -287,8 +334,26 @@ class RecorderNode(Node):
         self.get_logger().info(f'recording {", ".join(names)} to {path}')
         return path
 
-    def _make_callback(self, writer: McapRecordingWriter, channel: int):
+    def _now_ns(self) -> int:
+        """The recording's time base now: the node clock with sim time, else the system clock."""
+        return self.get_clock().now().nanoseconds if self._use_clock else time.time_ns()
+
+    def _write_tf(self, frames: RobotFrameWriter, arm: str, data: bytes, log_time: int) -> None:
+        """The arm's /tf from one serialized joint state, when a sample is due (one with no pose is skipped)."""
+        if not frames.due(arm):
+            return
+        try:
+            names, positions, stamp_ns = joint_state_sample(data)
+            frames.write_joint_state(arm, names, positions, stamp_ns, log_time)
+        except (ValueError, OverflowError, TypeError) as err:  # e.g. a stamp before 1970: no tf of that sample
+            self.get_logger().warning(f'{arm} joint state without /tf: {err}', throttle_duration_sec=5.0)
+
+    def _make_callback(
+        self, writer: McapRecordingWriter, channel: int, tf_of: Optional[Callable[[bytes, int], None]] = None
+    ):
         """The subscription callback of one channel, and the function that gives it its subscription.
+
+        ``tf_of`` (joint-state channels of a recording with robot frames) adds each sample's /tf.
 
         Each callback also takes every message already waiting on its subscription: one
         executor cycle per message costs far more than the write, and a recorder that falls
@@ -304,6 +369,8 @@ class RecorderNode(Node):
             else:
                 log_time = info.get('received_timestamp') or time.time_ns()
             writer.write(channel, data, log_time, info.get('source_timestamp') or log_time)
+            if tf_of is not None:
+                tf_of(data, log_time)
 
         def drain() -> None:
             """Write the messages waiting on the subscription (at most DRAIN_LIMIT)."""

@@ -17,6 +17,8 @@ from wam_dmp_node.core.learning.episode_config import UpdateRecord
 from wam_dmp_node.core.learning.parameters import DmpParameterSet
 from wam_learning_msgs.msg import DmpParameters, EpisodeProgress, EpisodeResult
 
+REFUSED_TASK_CHARS = 256
+
 
 def parameters_from_msg(msg: DmpParameters) -> DmpParameterSet:
     """DmpParameters -> DmpParameterSet; ValueError names what is wrong."""
@@ -135,4 +137,12 @@ def episode_result_msg(
     result.output_dir = output_dir
     result.learned_arms = list(learned)
     result.learned = [parameters_to_msg(p) for p in learned.values()]
+    return result
+
+
+def refused_result_msg(task: str, reason: str) -> EpisodeResult:
+    """EpisodeResult of a LearnEpisode goal that did not start (state refused, the reason as message)."""
+    result = EpisodeResult()
+    result.state, result.message = EpisodeProgress.STATE_REFUSED, reason
+    result.task = task[:REFUSED_TASK_CHARS]  # a goal's task may be what was refused for its length
     return result

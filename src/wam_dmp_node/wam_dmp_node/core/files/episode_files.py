@@ -5,7 +5,7 @@ checkpoint.npz         state after the last update (mu, Sigma, Omega, RNG state,
 progress.csv           one row per update (the learning curve and REPS diagnostics)
 learning_curve.png     reward of the mean per update, ±2σ band of the sample rewards
 learned_parameters.json  DMP parameters of the learned mean, per learning arm
-learned_motion.mcap    the learned motion: commanded, and executed for sim/robot backends
+learned_motion.mcap    the learned motion: commanded, executed for sim/robot backends, and /tf of both arms
 result.json            final state, message and figures
 """
 
@@ -19,8 +19,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from wam_cell_description import driver_interface as driver
-from wam_cell_description.kinematics import JOINT_NAMES
+from wam_cell_description.kinematics import JOINT_NAMES, Cell
 from wam_dmp_node.core.files.checkpoints import load_checkpoint, save_checkpoint
+from wam_dmp_node.core.files.robot_frames import RobotFrameWriter
 from wam_dmp_node.core.learning.dmp import Rollouts
 from wam_dmp_node.core.learning.episode import Episode
 from wam_dmp_node.core.learning.parameters import DmpParameterSet
@@ -87,7 +88,7 @@ class EpisodeFolder:
         motion = self.folder / 'learned_motion.mcap'
         partial = motion.with_name(motion.name + '.partial')
         partial.unlink(missing_ok=True)
-        write_motion_mcap(partial, episode.model.dt, episode.mean_trajectories(), executed)
+        write_motion_mcap(partial, episode.model.dt, episode.mean_trajectories(), executed, episode.task.cell)
         partial.replace(motion)
         result = {
             'state': state,
@@ -140,16 +141,24 @@ def parameter_dict(params: DmpParameterSet) -> dict[str, Any]:
 
 
 def write_motion_mcap(
-    path: Path, dt: float, commanded: Mapping[str, Rollouts], executed: Mapping[str, Rollouts] | None
+    path: Path,
+    dt: float,
+    commanded: Mapping[str, Rollouts],
+    executed: Mapping[str, Rollouts] | None,
+    cell: Cell | None = None,
 ) -> None:
     """Write the learned motion to MCAP.
 
     Per arm a trajectory command on /<arm>/wam/joint_trajectory (so that playing the file moves
-    the arms) and JointState samples of what was commanded and executed.
+    the arms), JointState samples of what was commanded and executed, and the cell as a robot
+    (/robot_description, /tf_static, and /tf of each arm along what it executed, else along
+    what was commanded; docs/design.md §10.2).
     """
     from wam_dmp_node.core.files.mcap_writer import McapRecordingWriter
 
     with McapRecordingWriter(path) as writer:
+        frames = RobotFrameWriter(writer, cell)
+        frames.write_static(0)
         for arm, rollouts in commanded.items():
             writer.add_topic(driver.topic(arm, driver.JOINT_TRAJECTORY), 'trajectory_msgs/msg/JointTrajectory')
             writer.add_topic(f'/learned/{arm}/commanded', 'sensor_msgs/msg/JointState')
@@ -181,6 +190,9 @@ def write_motion_mcap(
                 _write_states(
                     writer, f'/learned/{arm}/executed', dt, executed[arm].positions[0], executed[arm].velocities[0]
                 )
+            shown = executed[arm].positions[0] if executed is not None and arm in executed else q
+            times = np.round(np.arange(shown.shape[0]) * dt * 1e9).astype(np.int64)
+            frames.write_motion(arm, shown, times, 1 + times)
 
 
 def _duration(seconds: float) -> dict[str, int]:

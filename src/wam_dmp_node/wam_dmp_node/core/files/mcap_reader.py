@@ -17,6 +17,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.writer import MCAP0_MAGIC
 from mcap_ros2.decoder import DecoderFactory
 
 from wam_dmp_node.core.files.mcap_qos import parse_qos_profiles
@@ -79,7 +80,7 @@ def _channel_info(channel: Channel, schema: Optional[Schema]) -> ChannelInfo:
     )
 
 
-def _has_summary(path: Path) -> bool:
+def is_complete(path: Path) -> bool:
     """True when the footer and summary are intact (the indexed path can be used)."""
     try:
         with open(path, 'rb') as f:
@@ -89,6 +90,12 @@ def _has_summary(path: Path) -> bool:
     return summary is not None
 
 
+def is_mcap(path: Path) -> bool:
+    """True when the file starts with the MCAP magic."""
+    with open(path, 'rb') as f:
+        return f.read(len(MCAP0_MAGIC)) == MCAP0_MAGIC
+
+
 _SCAN_ERRORS = (McapError, struct.error, ValueError, EOFError, IndexError, MemoryError)
 # Where chunks are decompressed, a damaged one fails there before its CRC is checked (lz4 raises
 # RuntimeError); caught only around decompression, so that a RuntimeError elsewhere is not taken
@@ -96,22 +103,38 @@ _SCAN_ERRORS = (McapError, struct.error, ValueError, EOFError, IndexError, Memor
 _CHUNK_ERRORS = (*_SCAN_ERRORS, zstandard.ZstdError, RuntimeError)
 
 
-def _scan(path: Path) -> Iterator[Tuple[Dict[int, Schema], Dict[int, Channel], Message]]:
-    """Linear scan yielding every message of every intact chunk (and unchunked messages).
+@dataclass
+class ScannedRecord:
+    """One top-level record of a linear scan, or one message of an intact chunk.
 
-    A truncated tail ends the scan; a chunk whose CRC does not match is skipped.
+    ``end_offset`` is where the record (the chunk, for a chunk's messages) ends in the file.
+    """
+
+    end_offset: int
+    message: Optional[Message] = None
+    channel: Optional[Channel] = None
+    schema: Optional[Schema] = None
+
+
+def scan_records(path: Path) -> Iterator[ScannedRecord]:
+    """Linear scan: every message of every intact chunk (and unchunked messages), in file order.
+
+    A truncated tail ends the scan; a chunk whose CRC does not match is skipped. Records that
+    are not messages are yielded without one (their end offsets tell how far the file is intact).
     """
     schemas: Dict[int, Schema] = {}
     channels: Dict[int, Channel] = {}
 
-    def records_of(records):
+    def messages_of(records, end: int) -> Iterator[ScannedRecord]:
         for record in records:
             if isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
                 channels[record.id] = record
             elif isinstance(record, Message):
-                yield record
+                channel = channels.get(record.channel_id)
+                if channel is not None:
+                    yield ScannedRecord(end, record, channel, schemas.get(channel.schema_id))
 
     with open(path, 'rb') as f:
         stream = StreamReader(f, emit_chunks=True, record_size_limit=1 << 30).records
@@ -122,20 +145,20 @@ def _scan(path: Path) -> Iterator[Tuple[Dict[int, Schema], Dict[int, Channel], M
                 return
             except _SCAN_ERRORS:
                 return
+            end = f.tell()
             if isinstance(record, Chunk):
                 try:
                     inner = breakup_chunk(record, validate_crc=True)
                 except _CHUNK_ERRORS:
                     continue
-                for message in records_of(inner):
-                    yield schemas, channels, message
+                yield from messages_of(inner, end)
             else:
-                for message in records_of([record]):
-                    yield schemas, channels, message
+                yield from messages_of([record], end)
+            yield ScannedRecord(end)
 
 
 def _iter_raw(path: Path) -> Iterator[Tuple[Optional[Schema], Channel, Message]]:
-    if _has_summary(path):
+    if is_complete(path):
         with open(path, 'rb') as f:
             try:
                 for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
@@ -144,11 +167,9 @@ def _iter_raw(path: Path) -> Iterator[Tuple[Optional[Schema], Channel, Message]]
                 # A complete file with a damaged chunk: refused, not read with a gap in it.
                 raise ValueError(f'{path} is damaged: {type(err).__name__}: {err}') from None
         return
-    for schemas, channels, message in _scan(path):
-        channel = channels.get(message.channel_id)
-        if channel is None:
-            continue
-        yield schemas.get(channel.schema_id), channel, message
+    for record in scan_records(path):
+        if record.message is not None:
+            yield record.schema, record.channel, record.message
 
 
 def read_messages(
@@ -196,7 +217,7 @@ def read_info(path: os.PathLike | str) -> RecordingInfo:
             profile = make_reader(f).get_header().profile
         except _SCAN_ERRORS as err:
             raise ValueError(f'{path} is not an MCAP file: {err}') from None
-    if _has_summary(path):
+    if is_complete(path):
         with open(path, 'rb') as f:
             summary = make_reader(f).get_summary()
         assert summary is not None
@@ -211,14 +232,14 @@ def read_info(path: os.PathLike | str) -> RecordingInfo:
         return info
     info = RecordingInfo(path, False, profile)
     times = []
-    for schemas, channels, message in _scan(path):
-        channel = channels.get(message.channel_id)
-        if channel is None:
+    for record in scan_records(path):
+        if record.message is None:
             continue
+        channel = record.channel
         if channel.topic not in info.channels:
-            info.channels[channel.topic] = _channel_info(channel, schemas.get(channel.schema_id))
+            info.channels[channel.topic] = _channel_info(channel, record.schema)
         info.message_counts[channel.topic] = info.message_counts.get(channel.topic, 0) + 1
-        times.append(message.log_time)
+        times.append(record.message.log_time)
     if times:
         info.start_time, info.end_time = min(times), max(times)
     return info

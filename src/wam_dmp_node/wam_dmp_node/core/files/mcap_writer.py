@@ -4,11 +4,14 @@ Files written here follow what rosbag2's MCAP storage plugin writes (profile ``r
 ``ros2msg`` schema per type named ``pkg/msg/Type``, ``cdr`` channels carrying
 ``offered_qos_profiles`` and ``topic_type_hash`` metadata, a ``rosbag2`` metadata record and a
 Statistics record), with chunk CRCs on and chunks closed at least every ``flush_period`` seconds
-so that a writer killed with SIGKILL loses at most the chunk it was building.
+so that a writer killed with SIGKILL loses at most the chunk it was building; such a file is made
+complete again by :mod:`wam_dmp_node.core.files.mcap_recovery`. A writer holds an exclusive lock on
+its file until it closes it.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import threading
 import time
@@ -85,6 +88,8 @@ class McapRecordingWriter:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.path, 'xb')
+            # Held until close: recovery (mcap_recovery) leaves a file that a writer holds alone.
+            fcntl.flock(self._file, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except FileExistsError:
             raise ValueError(f'{self.path} already exists; refusing to overwrite') from None
         except OSError as err:

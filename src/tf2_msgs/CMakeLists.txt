@@ -1,0 +1,17 @@
+cmake_minimum_required(VERSION 3.8)
+project(tf2_msgs)
+
+# The one message of tf2_msgs the recordings carry, with its exact upstream definition so that
+# its schema and type hash match; a lab's own build of the package, sourced after this
+# workspace, takes precedence (docs/design.md §10.2).
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/TFMessage.msg"
+  DEPENDENCIES geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
