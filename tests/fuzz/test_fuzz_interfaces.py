@@ -1,4 +1,4 @@
-"""Property-based fuzzing of every service and command topic of the sim cell (docs/design.md §11).
+"""Property-based fuzzing of every service, action and command topic of the sim cell (docs/design.md §11).
 
 One cell (sim bridge, dmp, learner, recorder) serves every example. Requests mix valid, boundary and
 invalid values: NaN, inf, huge, negative, empty, duplicate and mismatched fields, uint32 extremes, and
@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from action_msgs.msg import GoalStatus
 from demo_files import write_slow_demo
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import given
@@ -42,6 +43,7 @@ from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
 from wam_dmp_node.core.learning.dmp import fit_dmp
 from wam_dmp_node.core.learning.parameters import parameters_of
 from wam_dmp_node.ros.conversions import parameters_to_msg
+from wam_learning_msgs.action import LearnEpisode
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import (
     CancelEpisode,
@@ -211,6 +213,7 @@ def _make_files(folder: Path) -> dict[str, str]:
 @pytest.fixture(scope='module')
 def cell(tmp_path_factory, fuzz_counts):
     import rclpy
+    from rclpy.action import ActionClient
     from rclpy.executors import SingleThreadedExecutor
 
     from wam_bringup.cell_client import CellClient
@@ -267,13 +270,16 @@ def cell(tmp_path_factory, fuzz_counts):
         for arm in ARMS
         for name, kind in ((driver.GO_HOME, Trigger), (driver.HOLD_JOINT_POS, SetBool), (driver.GRAVITY_COMP, SetBool))
     }
+    fuzz.learn_action = ActionClient(node, LearnEpisode, '/learner/learn')
     try:
         logs = lambda: '\n'.join(group.log(p)[-2000:] for p in procs.values())  # noqa: E731
         assert client.wait_answering(client.clients, 90.0), logs()
+        assert client.wait_until(fuzz.learn_action.server_is_ready, 30.0), logs()
         assert client.wait_until(lambda: len(fuzz.positions) == 2 and len(fuzz.done) == 2, 30.0), logs()
         yield fuzz
         fuzz.alive()
     finally:
+        fuzz.learn_action.destroy()
         client.close()
         executor.shutdown()
         node.destroy_node()
@@ -470,6 +476,39 @@ def test_start_episode(cell, request):
         assert response.message
         assert (set(episodes.iterdir()) if episodes.exists() else set()) == folders_before
     cell.unchanged(arms_before)  # no backend drives the live arms here
+    cell.alive()
+
+
+@given(request=episode_requests())
+def test_learn_action(cell, request):
+    """The LearnEpisode action: every goal accepted; a refused one aborted at once with its reason."""
+    goal = LearnEpisode.Goal(**{name: getattr(request, name) for name in request.get_fields_and_field_types()})
+    for name in ('demo_file', 'resume_from'):
+        if getattr(goal, name):
+            setattr(goal, name, cell.files[getattr(goal, name)])
+    episodes = cell.root / 'episodes'
+    folders_before = set(episodes.iterdir()) if episodes.exists() else set()
+    arms_before = cell.arms_at_rest()
+    sent = cell.learn_action.send_goal_async(goal)
+    assert cell.client.wait_until(sent.done, ANSWER_BOUND), 'the goal was not answered'
+    handle = sent.result()
+    assert handle.accepted, 'every goal is accepted (a refused one is aborted with its reason)'
+    outcome = handle.get_result_async()
+    if not cell.client.wait_until(outcome.done, ANSWER_BOUND):  # it runs: cancel it
+        cancel = handle.cancel_goal_async()
+        assert cell.client.wait_until(cancel.done, ANSWER_BOUND), 'the cancel was not answered'
+        assert cell.client.wait_until(outcome.done, 60.0), 'a cancelled goal did not end'
+    result = outcome.result().result.result
+    refused = result.state == 'refused'
+    cell.count('learner/learn', not refused)
+    if refused:
+        assert outcome.result().status == GoalStatus.STATUS_ABORTED and result.message
+        assert len(result.task) <= len(request.task) and len(result.message) < 10_000
+        assert (set(episodes.iterdir()) if episodes.exists() else set()) == folders_before
+    else:
+        assert result.state in ('succeeded', 'cancelled'), result.message
+        assert (episodes / result.episode_id / 'config.json').is_file()
+    cell.unchanged(arms_before)
     cell.alive()
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from joint_state_publisher import expected_pose, expected_values
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -115,6 +116,7 @@ def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp
         # One /tf per joint-state sample of each arm; the description and static frames once.
         assert counts['/tf'] == counts[JS[0]] + counts[JS[1]]
         assert counts['/tf_static'] == counts['/robot_description'] == 1
+        check_bag_metadata(reader, counts)
         stats = summary.statistics
         assert stats.message_count == count == sum(stats.channel_message_counts.values())
         assert stats.message_start_time < stats.message_end_time
@@ -271,6 +273,20 @@ def test_sigkill_loses_at_most_the_last_second_and_the_file_is_recovered(publish
     check_recovered(path, counts, kept)
 
 
+def check_bag_metadata(reader, counts: dict) -> None:
+    """The last rosbag2 metadata record (written at close) lists every topic with its QoS and count."""
+    records = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
+    assert len(records) == 2  # at open and at close, as rosbag2 writes them
+    meta = yaml.safe_load(records[-1].metadata['serialized_metadata'])
+    assert (
+        meta['version'] == 9 and meta['storage_identifier'] == 'mcap' and meta['message_count'] == sum(counts.values())
+    )
+    topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
+    assert {name: t['message_count'] for name, t in topics.items()} == counts
+    for t in topics.values():
+        assert t['topic_metadata']['offered_qos_profiles'] and t['topic_metadata']['type_description_hash']
+
+
 def check_recovered(path: Path, counts: dict, kept: dict) -> None:
     """A complete file with every message of the cut-short one, read by both independent readers."""
     with open(path, 'rb') as f:
@@ -278,6 +294,7 @@ def check_recovered(path: Path, counts: dict, kept: dict) -> None:
         summary = reader.get_summary()
         by_topic = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
         assert by_topic == counts
+        check_bag_metadata(reader, counts)
         assert sum(1 for _ in reader.iter_decoded_messages()) == sum(counts.values())
     with AnyReader([path]) as bag:
         ks = {topic: [] for topic in JS}

@@ -1,4 +1,4 @@
-"""Recordings as a robot (docs/design.md §3.4, 10.2): the two-arm URDF, its tf tree, and files cut short."""
+"""Recordings as a robot (docs/design.md §3.5, 10.2, 10.5): the two-arm URDF, its tf tree, and files cut short."""
 
 import signal
 import subprocess

@@ -137,6 +137,7 @@ def run(out: Path) -> int:
     from wam_bringup.profiles import load_profile
     from wam_dmp_node.core.learning.symmetry import choose_variety, fit_all
     from wam_dmp_node.core.plots.curves import plot_learning_curves, read_csv
+    from wam_dmp_node.core.plots.motion_plot import plot_recording
     from wam_dmp_node.core.plots.symmetry_plot import plot_symmetry
 
     started = time.monotonic()
@@ -185,6 +186,8 @@ def run(out: Path) -> int:
             raise RuntimeError(f'virtual teacher failed (exit {teacher.returncode}); see logs/virtual_teacher.log')
         stop = client.call('stop')
         log(f'demonstration recorded: {stop.message}')
+        pictures = plot_recording(demo_file, out, 'demonstration', frames=8)
+        log(f'pictures of the demonstration: {", ".join(p.name for p in pictures)}')
 
         fits = {}
         for arm in ARMS:
@@ -216,6 +219,8 @@ def run(out: Path) -> int:
         log('learning symmetric_via_points on the sim backend: REPS + coordination + symmetry')
         main = learn(client, demo_file, 'symmetry', 'sim', SIM_EPISODE, alive)
         shutil.copyfile(Path(main.output_dir) / 'learned_motion.mcap', out / 'learned_motion.mcap')
+        pictures = plot_recording(out / 'learned_motion.mcap', out, 'learned_motion', frames=8)
+        log(f'pictures of the learned motion: {", ".join(p.name for p in pictures)}')
         plot_learning_curves(
             {'REPS + coordination + symmetry (sim)': read_csv(Path(main.output_dir) / 'progress.csv')},
             out / 'learning_curve_sim.png',
@@ -309,6 +314,12 @@ def write_summary_md(out: Path, summary: dict, chosen) -> None:
         '![sim episode](learning_curve_sim.png)',
         '',
         '![symmetry](symmetry.png)',
+        '',
+        '![the demonstration](demonstration_frames.png)',
+        '',
+        '![the learned motion](learned_motion_frames.png)',
+        '',
+        '![the learned motion, joints](learned_motion_joints.png)',
         '',
     ]
     (out / 'summary.md').write_text('\n'.join(lines))

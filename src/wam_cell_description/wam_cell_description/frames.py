@@ -1,4 +1,4 @@
-"""The cell's frames (docs/design.md §3.4): the tf tree of :func:`urdf.cell_urdf` from the kinematics.
+"""The cell's frames (docs/design.md §3.5): the tf tree of :func:`urdf.cell_urdf` from the kinematics.
 
 With A_i = Rz(q_i) F_i (:data:`kinematics.DH_FIXED_PARTS`), URDF link ``wam_link{i}`` is DH frame
 i-1 turned by q_i, so the joint ``wam_j{i}`` carries its parent to it by F_{i-1} Rz(q_i) (F_0 = I),

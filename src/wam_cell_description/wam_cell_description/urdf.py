@@ -164,7 +164,7 @@ def wam_urdf(name: str = 'wam') -> str:
 
 
 def cell_urdf(cell: kin.Cell | None = None, name: str = 'wam_cell') -> str:
-    """URDF text of the two-arm cell (docs/design.md §3.4), in standard URDF shapes only.
+    """URDF text of the two-arm cell (docs/design.md §3.5), in standard URDF shapes only.
 
     The root link ``world`` is the left base frame; each arm's links and joints are those of
     :func:`wam_urdf` with the prefix ``left_`` or ``right_`` (``left_wam_link3``,

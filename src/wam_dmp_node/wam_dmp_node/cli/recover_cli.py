@@ -1,4 +1,4 @@
-"""``wam-recover FILE...``: recordings cut short (a recorder killed) made complete (docs/design.md §10.3).
+"""``wam-recover FILE...``: recordings cut short (a recorder killed) made complete (docs/design.md §10.5).
 
 Each file is rewritten in place into a complete MCAP holding every message of its intact chunks;
 ``--output`` writes one file elsewhere instead. Complete files and files a recorder is still

@@ -1,4 +1,4 @@
-"""Recordings cut short made whole again (docs/design.md §10.3).
+"""Recordings cut short made whole again (docs/design.md §10.5).
 
 A recorder killed with SIGKILL leaves a file with no summary and no footer: readers that need
 them refuse it. :func:`recover_recording` rewrites it into a complete file (summary, statistics,
