@@ -20,6 +20,7 @@ from scipy.spatial.transform import Rotation
 from std_srvs.srv import Trigger
 
 from wam_cell_description.frames import joint_transforms
+from wam_cell_description.kinematics import Cell, link_transforms
 from wam_dmp_node.core.files.mcap_qos import DEFAULT_QOS_PROFILE, parse_qos_profiles
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
 from wam_learning_msgs.srv import StartRecording
@@ -31,14 +32,24 @@ FRAMES = ['/tf', '/tf_static', '/robot_description']
 
 
 def check_arm_tf(msg, arm: str, positions) -> None:
-    """A recorded /tf of one arm equals its joint transforms for ``positions`` (to 1e-9)."""
-    expected = joint_transforms(arm, np.array(positions))
+    """A recorded /tf of one arm: its joint transforms for ``positions`` (to 1e-9).
+
+    Composed from the arm's base, every link where the forward kinematics puts it (to 1e-6 m).
+    """
+    q = np.array(positions)
+    expected = joint_transforms(arm, q)
     assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == [(e.parent, e.child) for e in expected]
-    for t, e in zip(msg.transforms, expected):
+    base = Cell().base(arm)
+    dh_origins = np.concatenate([base[None, :3, 3], link_transforms(q, base)[:, :3, 3]])
+    pose = base
+    for i, (t, e) in enumerate(zip(msg.transforms, expected)):
         r, p = t.transform.rotation, t.transform.translation
-        matrix = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
-        assert np.abs(matrix - e.matrix[:3, :3]).max() < 1e-9
-        assert np.abs([p.x - e.matrix[0, 3], p.y - e.matrix[1, 3], p.z - e.matrix[2, 3]]).max() < 1e-9
+        matrix = np.eye(4)
+        matrix[:3, :3] = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
+        matrix[:3, 3] = [p.x, p.y, p.z]
+        assert np.abs(matrix - e.matrix).max() < 1e-9
+        pose = pose @ matrix
+        assert np.abs(pose[:3, 3] - dh_origins[i]).max() < 1e-6  # link i+1 sits at DH frame i
 
 
 @pytest.fixture(scope='module')
