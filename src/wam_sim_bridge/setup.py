@@ -26,6 +26,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_bridge = wam_sim_bridge.sim_bridge_node:main',
+            'rollout_worker = wam_sim_bridge.rollout_worker_node:main',
             'virtual_teacher = wam_sim_bridge.virtual_teacher_node:main',
         ],
     },

@@ -23,7 +23,7 @@ PACKAGES = (
 )
 EXECUTABLES = {
     'wam_dmp_node': ('learner', 'dmp', 'recorder', 'replay', 'wam-recover', 'wam-plot'),
-    'wam_sim_bridge': ('sim_bridge', 'virtual_teacher'),
+    'wam_sim_bridge': ('sim_bridge', 'virtual_teacher', 'rollout_worker'),
     'wam_driver_adapter': ('driver_adapter',),
     'wam_bringup': ('cell',),
 }

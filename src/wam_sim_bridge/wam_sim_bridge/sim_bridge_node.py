@@ -38,10 +38,8 @@ process with its own physics world, so neither they nor the service callbacks sl
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
-import time
 from functools import partial
 
 import numpy as np
@@ -57,19 +55,19 @@ from trajectory_msgs.msg import JointTrajectory
 from wam_cell_description import driver_interface as driver
 from wam_cell_description import kinematics as kin
 from wam_cell_description.motion import min_jerk_move
-from wam_cell_description.request_limits import OneAtATime, RequestRefused
-from wam_cell_description.ros.conversions import path_arrays, trajectory_fields, trajectory_msg
+from wam_cell_description.request_limits import RequestRefused
+from wam_cell_description.ros.conversions import path_arrays, trajectory_fields
 from wam_cell_description.ros.node_main import run_node, streams_node
-from wam_cell_description.ros.parameters import COMMAND_LIMITS, RequestLimits, checked_command, declare, declare_cell
+from wam_cell_description.ros.parameters import RequestLimits, checked_command, declare, declare_cell
 from wam_cell_description.trajectory_validation import TrajectoryRejected, checked_joint_positions, validate_trajectory
-from wam_learning_msgs.msg import BimanualTrajectory
-from wam_learning_msgs.srv import ExecuteRollouts, MoveToJoints
+from wam_learning_msgs.srv import MoveToJoints
 
 from .core.controller import build_reference
-from .core.rollouts import ArmCommand, RolloutEngine, RolloutWorker
+from .core.rollouts import RolloutEngine, RolloutWorker
 from .core.world import ARMS, CellWorld, default_start
 from .driver_emulation import DriverEmulation
 from .physics_process import HandPath, LoopConfig, PhysicsLoop
+from .rollout_service import ROLLOUT_LIMITS, RolloutService
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
@@ -83,9 +81,7 @@ REJECTION_QOS = QoSProfile(
 )
 WORKSPACE_RADIUS = 3.0  # m around the world origin: a hand target outside is no hand
 BRIDGE_LIMITS = {
-    'max_rollouts_per_batch': (256, 'rollouts in one execute_rollouts request'),
-    **COMMAND_LIMITS,
-    'max_batch_seconds': (1800, 'simulated seconds of one execute_rollouts batch (sum over its rollouts)'),
+    **ROLLOUT_LIMITS,
     'max_path_poses': (100_000, 'poses of one teacher_path'),
     'max_path_seconds': (120, 'duration of one teacher_path (s); it is sampled every tick'),
 }
@@ -272,7 +268,6 @@ class SimBridgeNode(Node):
     def _serve(self, ns_list: list[str], world_kwargs: dict, use_worker: bool) -> None:
         """The node's side: rollout worker, subscriptions, services."""
         self._rollouts = RolloutWorker(**world_kwargs) if use_worker else RolloutEngine(**world_kwargs)
-        self._rollout_slot = OneAtATime('execute_rollouts')
         self.exit_code: int | None = None
 
         cbg = ReentrantCallbackGroup()
@@ -295,7 +290,19 @@ class SimBridgeNode(Node):
                 callback_group=cbg,
             )
         self.pub_reject = self.create_publisher(String, '/sim_bridge/rejections', REJECTION_QOS)
-        self.create_service(ExecuteRollouts, '/sim_bridge/execute_rollouts', self._execute_rollouts, callback_group=cbg)
+        # An arm a rollout does not command holds the live arm's pose.
+        self._rollout_service = RolloutService(
+            self,
+            '/sim_bridge/execute_rollouts',
+            self._rollouts,
+            self.limits,
+            self.arm_names,
+            self.dt,
+            self.rollout_timeout,
+            lambda: {arm: self.measured(b) for b, arm in enumerate(self.arm_names)},
+            lambda: self._closing,
+            cbg,
+        )
         self.create_timer(0.5, self._watch_loop, callback_group=cbg)
 
     def _serve_native_arm(self, b: int, ns: str, cbg) -> None:
@@ -468,75 +475,6 @@ class SimBridgeNode(Node):
         except Exception as exc:
             response.success, response.message = False, f'{type(exc).__name__}: {exc}'
         return response
-
-    # --- batch rollouts ----------------------------------------------------------------------
-
-    def _execute_rollouts(self, request, response):
-        try:
-            with self._rollout_slot.claim():
-                self._fill_rollouts(request, response)
-        except Exception as exc:
-            response.success = False
-            response.message = str(exc) if isinstance(exc, RequestRefused) else f'{type(exc).__name__}: {exc}'
-            response.measured, response.tracking_rms, response.valid, response.rollout_messages = [], [], [], []
-            if isinstance(exc, (RequestRefused, TrajectoryRejected)):
-                self.get_logger().warning(f'execute_rollouts refused: {response.message}')
-            elif self.context.ok() and not self._closing:
-                self.get_logger().error(f'execute_rollouts failed: {response.message}')
-            else:  # shutting down: the batch was cut short on purpose
-                self.get_logger().info(f'execute_rollouts stopped by shutdown: {response.message}')
-        return response
-
-    def _fill_rollouts(self, request, response) -> None:
-        if len(request.rollouts) == 0:
-            raise RequestRefused('no rollouts in the request')
-        self.limits.check('max_rollouts_per_batch', len(request.rollouts), 'rollouts')
-        sample_dt = float(request.sample_dt)
-        if not math.isfinite(sample_dt) or sample_dt < 0:
-            raise RequestRefused(f'sample_dt must be finite and >= 0, got {sample_dt}')
-        if 0 < sample_dt < self.dt:
-            raise RequestRefused(f'sample_dt {sample_dt:g} is shorter than the control period {self.dt:g} s')
-        simulated = 0.0
-        for index, r in enumerate(request.rollouts):
-            arms = [arm for arm in ('left', 'right') if len(getattr(r, arm).points) > 0]
-            if not arms:
-                raise RequestRefused(f'rollout {index} has no points for either arm')
-            missing = [arm for arm in arms if arm not in self.arm_names]
-            if missing:
-                raise RequestRefused(f'rollout {index} commands {missing[0]}, an arm this cell lacks')
-            longest = max(checked_command(getattr(r, arm), self.limits, f'rollout {index} {arm}') for arm in arms)
-            if sample_dt > longest > 0.0:
-                raise RequestRefused(f'sample_dt {sample_dt:g} s is longer than rollout {index} ({longest:g} s)')
-            simulated += longest
-        self.limits.check('max_batch_seconds', simulated, 'simulated seconds of the batch')
-        batch = []
-        for r in request.rollouts:
-            rollout = {}
-            for arm in ('left', 'right'):
-                traj = getattr(r, arm)
-                if len(traj.points) > 0:
-                    rollout[arm] = ArmCommand(*trajectory_fields(traj))
-            batch.append(rollout)
-        hold = {arm: self.measured(b) for b, arm in enumerate(self.arm_names)}
-        t0 = time.monotonic()
-        if isinstance(self._rollouts, RolloutWorker):
-            results = self._rollouts.run(batch, sample_dt, hold, timeout=self.rollout_timeout)
-        else:
-            results = self._rollouts.run(batch, sample_dt, hold)
-        for res in results:
-            out = BimanualTrajectory()
-            if res.valid:
-                for arm in self.arm_names:
-                    setattr(
-                        out, arm, trajectory_msg(kin.JOINT_NAMES, res.times, res.positions[arm], res.velocities[arm])
-                    )
-            response.measured.append(out)
-            response.tracking_rms.append(float(res.tracking_rms) if res.valid else float('nan'))
-            response.valid.append(bool(res.valid))
-            response.rollout_messages.append(res.message)
-        n_ok = sum(r.valid for r in results)
-        response.success = True
-        response.message = f'{n_ok}/{len(results)} rollouts executed in {time.monotonic() - t0:.2f} s'
 
     # --- shutdown ----------------------------------------------------------------------------
 

@@ -88,12 +88,31 @@ class LearnerNode(Node):
         p = partial(declare, self)
         self.output_dir = Path(p('output_dir', 'episodes', 'folder that receives one subfolder per episode'))
         self.sim_service = p('sim_service', '/sim_bridge/execute_rollouts', 'fast rollout service (sim backend)')
+        self.sim_services = declare_string_list(
+            self,
+            'sim_services',
+            None,
+            'sim backend: the ExecuteRollouts services to split each batch among (empty: sim_service alone)',
+        )
+        self.sim_discovery = bool(
+            p('sim_discovery', False, 'sim backend: also use every other ExecuteRollouts server on the graph')
+        )
         self.execute_timeout = p(
             'execute_timeout',
             60.0,
-            'seconds to wait for one batch (sim) before the episode fails',
+            'seconds (plus 10 per simulated second) a rollout worker not yet measured may take for its share',
             low=1.0,
             high=86400.0,
+        )
+        self.straggler_factor = p(
+            'straggler_factor',
+            3.0,
+            'a measured worker fails when its share takes this many times its expected time (plus the slack)',
+            low=1.0,
+            high=1000.0,
+        )
+        self.straggler_slack = p(
+            'straggler_slack', 5.0, "seconds added to a measured worker's deadline", low=0.1, high=86400.0
         )
         self.joint_state_topics = dict(
             zip(
@@ -432,7 +451,16 @@ class LearnerNode(Node):
 
     def _backend(self, name: str, dt: float, arms):
         if name == 'sim':
-            return SimBackend(self, self.sim_service, dt, self.execute_timeout, self.screen)
+            return SimBackend(
+                self,
+                self.sim_services or [self.sim_service],
+                dt,
+                self.execute_timeout,
+                self.screen,
+                self.sim_discovery,
+                self.straggler_factor,
+                self.straggler_slack,
+            )
         if name == 'robot':
             topics = {
                 arm: {'joint_states': self.joint_state_topics[arm], 'joint_trajectory': self.trajectory_topics[arm]}

@@ -1,8 +1,9 @@
 """Rollout backends of the learner (docs/design.md §9.3): planned trajectories in, measured trajectories out.
 
-`kinematic` needs no backend (the reward uses the plan). `sim` sends whole batches to
-the sim bridge's fast service; `robot` plays each rollout on the arms' trajectory
-topics in real time and records their joint states, exactly as on the real WAMs.
+`kinematic` needs no backend (the reward uses the plan). `sim` splits each batch among
+the rollout workers' fast services (the sim bridge's, rollout_worker nodes'); `robot`
+plays each rollout on the arms' trajectory topics in real time and records their joint
+states, exactly as on the real WAMs.
 Both are called from the learner's episode thread, never from an executor callback,
 so they may block on futures that the node's executor completes.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -34,6 +35,7 @@ from wam_cell_description.ros.conversions import (
 from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
 from wam_dmp_node.core.learning.dmp import Rollouts
+from wam_dmp_node.core.learning.worker_pool import BatchAssembly, WorkerPool, rollout_servers
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts, MoveToJoints
 
@@ -85,7 +87,8 @@ class BackendError(RuntimeError):
     """The backend cannot execute rollouts (bridge or driver gone, timeout): the episode fails."""
 
 
-SIM_WALL_PER_SIMULATED_SECOND = 10.0  # the sim backend's wait: execute_timeout + this x simulated time
+SIM_WALL_PER_SIMULATED_SECOND = 10.0  # a new worker's wait: execute_timeout + this x simulated time
+TIMED_OUT = 'timed out'
 
 
 def _wait(future, timeout: float, alive=lambda: True, what: str = 'call', context=None) -> object:
@@ -133,57 +136,209 @@ def _rollout_msgs(trajectories: Trajectories, dt: float) -> list[BimanualTraject
     return batch
 
 
-class SimBackend:
-    """Batches through /sim_bridge/execute_rollouts, each rollout in its own physics world."""
+@dataclass
+class _Call:
+    """One share out at one worker."""
 
-    def __init__(self, node: Node, service: str, dt: float, timeout: float, screen: CollisionScreen) -> None:
+    indices: list[int]
+    future: object
+    sent: float
+    late_at: float  # monotonic time after which its rollouts go to free workers too
+    failed_at: float  # after which the worker counts as failed for this batch
+    late: bool = False
+    answered_at: float = 0.0
+
+    def answered(self, wake: threading.Event) -> None:
+        self.answered_at = time.monotonic()
+        wake.set()
+
+
+@dataclass
+class _Batch:
+    """One batch in flight: its assembly, requests, the shares out and the workers out of it."""
+
+    assembly: BatchAssembly
+    msgs: list
+    seconds: float  # simulated per rollout
+    arms: list[str]
+    nt: int
+    calls: dict[str, _Call] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)
+    wake: threading.Event = field(default_factory=threading.Event)
+
+    def cancel_all(self) -> None:
+        for call in self.calls.values():
+            call.future.cancel()
+
+
+class SimBackend:
+    """Batches split among rollout workers: every ExecuteRollouts server listed or, with ``discover``, found.
+
+    docs/scaling.md: each batch is split in proportion to the workers' measured throughput
+    (core.learning.worker_pool), the shares go out at once and come back in the batch's order. A
+    worker that refuses, fails, goes away or misses its share's deadline has that share re-sent to
+    the others; only when none is left does the batch fail. The servers are looked up again
+    before every batch, so one that joins mid-episode takes part from the next batch.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        services: Sequence[str],
+        dt: float,
+        timeout: float,
+        screen: CollisionScreen,
+        discover: bool = False,
+        straggler_factor: float = 3.0,
+        straggler_slack: float = 5.0,
+    ) -> None:
         self.node, self.dt, self.timeout, self.screen = node, dt, timeout, screen
-        self.client = node.create_client(ExecuteRollouts, service, callback_group=ReentrantCallbackGroup())
-        self.service = service
+        self.services, self.discover = list(services), discover
+        if not self.services and not discover:
+            raise ValueError('the sim backend needs a rollout service, or discovery')
+        self.pool = WorkerPool(timeout, SIM_WALL_PER_SIMULATED_SECOND, straggler_factor, straggler_slack)
+        self._group = ReentrantCallbackGroup()
+        self._clients: dict[str, object] = {}
+        self._first = True
 
     def close(self) -> None:
-        self.node.destroy_client(self.client)
+        for client in self._clients.values():
+            self.node.destroy_client(client)
+        self._clients.clear()
 
     def __call__(self, trajectories: Trajectories) -> dict[str, Rollouts]:
         # A colliding rollout is invalid like one over the limits: not executed, NaN.
-        return _executed_where_clear(trajectories, self.screen.clear(trajectories, self.dt), self._execute)
+        return _executed_where_clear(trajectories, self.screen.clear(trajectories, self.dt), self.execute)
 
-    def _execute(self, trajectories: Trajectories) -> dict[str, Rollouts]:
-        if not self.client.wait_for_service(timeout_sec=min(self.timeout, 5.0)):
-            raise BackendError(f'{self.service} is not available')
-        request = ExecuteRollouts.Request(rollouts=_rollout_msgs(trajectories, self.dt), sample_dt=self.dt)
-        first = next(iter(trajectories.values()))
-        simulated = first.positions.shape[0] * first.positions.shape[1] * self.dt
-        # A slow or busy machine simulates slower than real time: the bound grows with the batch.
-        timeout = self.timeout + SIM_WALL_PER_SIMULATED_SECOND * simulated
-        response = _wait(
-            self.client.call_async(request),
-            timeout,
-            self.client.service_is_ready,
-            f'{self.service} ({len(request.rollouts)} rollouts)',
-            self.node.context,
-        )
-        if not response.success:
-            raise BackendError(f'{self.service} refused the batch: {response.message}')
-        out = {}
+    def _client(self, name: str):
+        if name not in self._clients:
+            self._clients[name] = self.node.create_client(ExecuteRollouts, name, callback_group=self._group)
+        return self._clients[name]
+
+    def _ready(self, wait: bool = False) -> list[str]:
+        """The servers answering now, listed ones first.
+
+        With ``wait``, waits (bounded) for one at least, and on the first batch for every listed one.
+        """
+        deadline = time.monotonic() + min(self.timeout, DISCOVERY_TIMEOUT)
+        while True:
+            names = rollout_servers(self.services, self.node.get_service_names_and_types(), self.discover)
+            ready = [name for name in names if self._client(name).service_is_ready()]
+            listed = all(name in ready for name in self.services)
+            if not wait or (ready and (listed or not self._first)) or time.monotonic() > deadline:
+                self._first = self._first and not wait
+                return ready
+            time.sleep(0.05)
+
+    def execute(self, trajectories: Trajectories) -> dict[str, Rollouts]:
+        """The batch executed by the workers, without the collision screen; BackendError when none is left."""
+        msgs = _rollout_msgs(trajectories, self.dt)
         nt = next(iter(trajectories.values())).positions.shape[1]
+        seconds = nt * self.dt  # simulated per rollout: a slow machine simulates slower than real time
+        batch = _Batch(BatchAssembly(len(msgs)), msgs, seconds, list(trajectories), nt)
+        while not batch.assembly.done:
+            if not self.node.context.ok():
+                batch.cancel_all()
+                raise BackendError('the sim backend: the node is shutting down')
+            if batch.assembly.pending:
+                out = set(batch.calls) | set(batch.failed)
+                free = [w for w in self._ready(wait=not batch.calls) if w not in out]
+                if not free and not batch.calls:
+                    why = '; '.join(f'{w}: {reason}' for w, reason in batch.failed.items()) or 'none is available'
+                    raise BackendError(f'no rollout worker left for {len(batch.assembly.pending)} rollouts ({why})')
+                if free:
+                    self._send(batch, batch.assembly.pending, free, 're-sent' if batch.failed else 'sent')
+            batch.wake.wait(0.05)
+            batch.wake.clear()
+            now = time.monotonic()
+            for worker, call in list(batch.calls.items()):
+                if call.future.done():
+                    self._answered(batch, worker, call)
+                elif now > call.failed_at or not self._clients[worker].service_is_ready():
+                    why = f'{TIMED_OUT} after {call.failed_at - call.sent:.1f} s' if now > call.failed_at else 'gone'
+                    self._give_up(batch, worker, why)
+                elif not batch.assembly.open(worker):  # others did its rollouts: it is only late
+                    self._give_up(batch, worker, None)
+                elif now > call.late_at and not call.late:
+                    # Its rollouts go to the first workers that are free as well; the first answer counts.
+                    spare = [w for w in self._ready() if w not in batch.calls and w not in batch.failed]
+                    if spare:
+                        call.late = True
+                        self._send(batch, batch.assembly.open(worker), spare, f'late on {worker}, also sent')
+        out = {}
         for arm in trajectories:
-            positions, velocities = [], []
-            for k, measured in enumerate(response.measured):
-                if not response.valid[k]:
-                    # Not executed: NaN makes its reward NaN, and the update rejects it (docs/design.md §5.3).
-                    self.node.get_logger().warning(f'rollout {k} rejected by the sim: {response.rollout_messages[k]}')
-                    positions.append(np.full((nt, 7), np.nan))
-                    velocities.append(np.full((nt, 7), np.nan))
-                    continue
-                _, q, qd, _ = trajectory_arrays(getattr(measured, arm))
-                if q.shape[0] != nt:
-                    raise BackendError(f'rollout {k} {arm}: {q.shape[0]} measured samples, expected {nt}')
-                positions.append(q)
-                velocities.append(qd if qd is not None else _derivative(q, self.dt))
-            q, qd = np.stack(positions), np.stack(velocities)
+            q = np.stack([np.full((nt, 7), np.nan) if r is None else r[arm][0] for r in batch.assembly.results])
+            qd = np.stack([np.full((nt, 7), np.nan) if r is None else r[arm][1] for r in batch.assembly.results])
             out[arm] = Rollouts(q, qd, _derivative(qd, self.dt))
         return out
+
+    def _send(self, batch: _Batch, indices: Sequence[int], workers: Sequence[str], what: str) -> None:
+        """Split ``indices`` among ``workers`` in proportion to their rates and send each its share."""
+        shares = self.pool.split(indices, workers)
+        for worker, share in shares.items():
+            batch.assembly.assign(worker, share)
+            request = ExecuteRollouts.Request(rollouts=[batch.msgs[i] for i in share], sample_dt=self.dt)
+            late, failed = self.pool.deadlines(worker, len(share) * batch.seconds)
+            now = time.monotonic()
+            future = self._client(worker).call_async(request)
+            call = _Call([int(i) for i in share], future, now, now + late, now + failed)
+            future.add_done_callback(lambda _, call=call: call.answered(batch.wake))
+            batch.calls[worker] = call
+        self.node.get_logger().info(
+            f'{what} {len(indices)} rollouts: ' + ', '.join(f'{w} {len(i)}' for w, i in shares.items())
+        )
+
+    def _answered(self, batch: _Batch, worker: str, call: _Call) -> None:
+        """Take a worker's answer; a refusal, failure or malformed answer gives its open rollouts back."""
+        del batch.calls[worker]
+        if call.future.exception() is not None:
+            reason = f'the call failed: {call.future.exception()}'
+        elif not call.future.result().success:
+            reason = f'refused: {call.future.result().message}'
+        else:
+            try:
+                results = self._measured(call.future.result(), call.indices, batch.nt, batch.arms, worker)
+            except BackendError as error:
+                reason = f'a malformed answer: {error}'
+            else:
+                batch.assembly.complete(worker, call.indices, results)
+                self.pool.record(worker, len(call.indices) * batch.seconds, call.answered_at - call.sent)
+                return
+        self._give_up(batch, worker, reason)
+
+    def _give_up(self, batch: _Batch, worker: str, reason: str | None) -> None:
+        """Stop waiting for ``worker`` in this batch; with a reason it failed, without one it was only late."""
+        call = batch.calls.pop(worker, None)
+        if call is not None and not call.future.done():
+            call.future.cancel()
+            self._clients[worker].remove_pending_request(call.future)  # an answer after this is dropped
+        back = batch.assembly.fail(worker)
+        if reason is not None or (call is not None and call.late):
+            self.pool.forget(worker)  # sized and timed as a newcomer next time
+        if reason is not None:
+            batch.failed[worker] = reason
+            self.node.get_logger().warning(f'{worker} failed ({reason}): {len(back)} of its rollouts to re-send')
+
+    def _measured(self, response, indices: Sequence[int], nt: int, arms: Sequence[str], worker: str) -> list:
+        """Per rollout of a share, arm -> (q, qd), or None for one the sim rejected; BackendError if malformed."""
+        fields = (response.measured, response.valid, response.rollout_messages)
+        if any(len(f) != len(indices) for f in fields):
+            raise BackendError(f'{len(response.measured)} measured rollouts for a share of {len(indices)}')
+        results = []
+        for index, measured, valid, message in zip(indices, *fields):
+            if not valid:
+                # Not executed: NaN makes its reward NaN, and the update rejects it (docs/design.md §5.3).
+                self.node.get_logger().warning(f'rollout {index} rejected by the sim ({worker}): {message}')
+                results.append(None)
+                continue
+            executed = {}
+            for arm in arms:
+                _, q, qd, _ = trajectory_arrays(getattr(measured, arm))
+                if q.shape[0] != nt:
+                    raise BackendError(f'rollout {index} {arm}: {q.shape[0]} measured samples, expected {nt}')
+                executed[arm] = (q, qd if qd is not None else _derivative(q, self.dt))
+            results.append(executed)
+        return results
 
 
 @dataclass

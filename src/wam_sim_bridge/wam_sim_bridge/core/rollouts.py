@@ -1,9 +1,13 @@
 """Fast batch rollouts of the two-arm cell in a private physics world (docs/design.md §9.3 "sim" backend).
 
-One ``CellWorld`` is created once and reused: each rollout resets the joint
-states to its start (the first commanded point, at rest), then runs the same
-PD + inverse-dynamics tracking as the live cell as fast as the engine steps.
-An arm without a command holds the pose it was given.
+One ``CellWorld`` is created once and reused: each rollout first restores the
+world's state as it was built (so no contact point or solver cache of an earlier
+rollout carries over), sets the joint states to its start (the first commanded
+point, at rest), then runs the same PD + inverse-dynamics tracking as the live
+cell as fast as the engine steps. An arm without a command holds the pose it was
+given. So a rollout is a pure function of its command, its held poses and the
+world's settings: the same in any batch, in any order, on any worker with the
+same CPU architecture and wheels (docs/scaling.md).
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ class RolloutEngine:
         self.world = world if world is not None else CellWorld(**world_kwargs)
         self.dt = self.world.control_period
         self.steps = 0  # physics steps taken, for rate measurements
+        self._built = self.world.snapshot()
 
     def close(self) -> None:
         self.world.close()
@@ -89,6 +94,9 @@ class RolloutEngine:
         q0 = np.empty((n_arms, 7))
         for b, arm in enumerate(w.arms):
             q0[b] = trajs[b].positions[0] if b in trajs else np.asarray(hold.get(arm, default_start()), float)
+        # resetJointState alone leaves the previous rollout's contact manifolds and their warm-start
+        # impulses in the world: results then differ in the last bits with the batch's order.
+        w.restore(self._built)
         w.reset(q0)
         # Every arm gets a reference over the rollout's full length; commanded arms
         # start at their first point, the others hold.
@@ -142,9 +150,10 @@ def _resample(ticks: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.nd
     return values[idx] * (1 - frac) + values[nxt] * frac
 
 
-def _worker_main(conn, world_kwargs: dict) -> None:
+def _worker_main(conn, world_kwargs: dict, niceness: int) -> None:
     """Rollout worker process: owns a RolloutEngine, serves batches over a pipe."""
-    os.nice(19)  # the live cell's 500 Hz loop keeps priority on a busy machine
+    if niceness:
+        os.nice(niceness)  # in the bridge: the live cell's 500 Hz loop keeps priority on a busy machine
     engine = RolloutEngine(**world_kwargs)
     try:
         while True:
@@ -165,8 +174,9 @@ def _worker_main(conn, world_kwargs: dict) -> None:
 class RolloutWorker:
     """A RolloutEngine in a child process, so batch rollouts run on another core than the live cell."""
 
-    def __init__(self, **world_kwargs) -> None:
+    def __init__(self, niceness: int = 19, **world_kwargs) -> None:
         self._kwargs = world_kwargs
+        self._niceness = int(niceness)
         self._ctx = mp.get_context('spawn')
         self._proc = None
         self._conn = None
@@ -177,7 +187,7 @@ class RolloutWorker:
     def _ensure(self) -> None:
         if self._proc is None or not self._proc.is_alive():
             parent, child = self._ctx.Pipe()
-            self._proc = self._ctx.Process(target=_worker_main, args=(child, self._kwargs), daemon=True)
+            self._proc = self._ctx.Process(target=_worker_main, args=(child, self._kwargs, self._niceness), daemon=True)
             self._proc.start()
             child.close()
             self._conn = parent

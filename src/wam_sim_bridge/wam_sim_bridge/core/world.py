@@ -112,6 +112,14 @@ class CellWorld:
             for j in range(7):
                 self.client.resetJointState(body, j, q[b, j], qd[b, j])
 
+    def snapshot(self) -> int:
+        """Save the whole physics state (joint states, contact points and their warm-start impulses) in memory."""
+        return self.client.saveState()
+
+    def restore(self, snapshot: int) -> None:
+        """Return to a :meth:`snapshot`: nothing a step left behind (contacts, solver caches) survives it."""
+        self.client.restoreState(snapshot)
+
     def states(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions and velocities, each (n_arms, 7)."""
         q = np.empty((len(self.bodies), 7))
