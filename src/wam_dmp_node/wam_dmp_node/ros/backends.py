@@ -89,6 +89,7 @@ class BackendError(RuntimeError):
 
 SIM_WALL_PER_SIMULATED_SECOND = 10.0  # a new worker's wait: execute_timeout + this x simulated time
 TIMED_OUT = 'timed out'
+NEW_CLIENT_WAIT = 1.0  # s, for the clients of newly seen rollout servers to match them
 
 
 def _wait(future, timeout: float, alive=lambda: True, what: str = 'call', context=None) -> object:
@@ -223,6 +224,10 @@ class SimBackend:
         deadline = time.monotonic() + min(self.timeout, DISCOVERY_TIMEOUT)
         while True:
             names = rollout_servers(self.services, self.node.get_service_names_and_types(), self.discover)
+            new = [name for name in names if name not in self._clients]
+            for name in new:
+                # A server just seen on the graph: its new client matches it within moments.
+                self._client(name).wait_for_service(timeout_sec=NEW_CLIENT_WAIT / len(new))
             ready = [name for name in names if self._client(name).service_is_ready()]
             listed = all(name in ready for name in self.services)
             if not wait or (ready and (listed or not self._first)) or time.monotonic() > deadline:
