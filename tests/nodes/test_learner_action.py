@@ -5,7 +5,6 @@ import pathlib
 import sys
 
 import numpy as np
-import pytest
 from ros_harness import wait_until
 
 from wam_dmp_node.core.learning import Episode, EpisodeConfig
@@ -16,7 +15,7 @@ LONG = dict(task='via_point', num_updates=500, rollouts_per_update=200, seed=5)
 SHORT = dict(task='via_point', num_updates=3, rollouts_per_update=20, seed=3)
 
 
-def send_goal(processes, goal: dict, *args: str, stdin: bool = False):
+def send_goal(processes, goal, *args: str, stdin: bool = False):
     return processes.start_command(
         [sys.executable, str(CLIENT), json.dumps(goal), *args], label='learn_action_client', stdin=stdin
     )
@@ -89,18 +88,22 @@ def test_cancel_a_second_goal_and_the_service_share_one_episode_at_a_time(learne
     assert learner.wait_result(started.episode_id, 60.0).state == 'cancelled'
 
 
-@pytest.mark.parametrize(
-    'goal, reason',
-    [
-        (dict(task='no_such_task'), 'no_such_task'),
-        (dict(task='via_point', num_updates=2**32 - 1, rollouts_per_update=2**32 - 1), 'max_updates'),
-        (dict(task='x' * 100_000), 'max_string_length'),
-        (dict(task='via_point', backend='warp'), 'unknown backend'),
-    ],
-    ids=['unknown task', 'uint32 extremes', 'huge string', 'unknown backend'],
-)
-def test_a_goal_the_learner_cannot_run_is_aborted_with_the_reason(learner, processes, goal, reason):
-    result = result_of(finished(processes, send_goal(processes, goal), 60.0))
-    assert result['status'] == 'aborted' and result['state'] == 'refused'
-    assert reason in result['message'], result['message']
-    assert learner.call('status').found is False or learner.call('status').progress.state != 'running'
+REFUSED = [
+    (dict(task='no_such_task'), 'no_such_task'),
+    (dict(task='via_point', num_updates=2**32 - 1, rollouts_per_update=2**32 - 1), 'max_updates'),
+    (dict(task='x' * 100_000), 'max_string_length'),
+    (dict(task='via_point', backend='warp'), 'unknown backend'),
+    (dict(task='via_point', epsilon=float('nan')), 'epsilon'),
+]
+
+
+def test_goals_the_learner_cannot_run_are_aborted_with_the_reason(learner, processes, tmp_path):
+    evts = finished(processes, send_goal(processes, [goal for goal, _ in REFUSED]), 60.0)
+    results = [e for e in evts if e['event'] == 'result']
+    assert len(results) == len(REFUSED) and not [e for e in evts if e['event'] == 'feedback']
+    for result, (goal, reason) in zip(results, REFUSED):
+        assert result['status'] == 'aborted' and result['state'] == 'refused', result
+        assert reason in result['message'], (goal, result['message'])
+        assert len(result['task']) <= 256  # a refused goal's text is not echoed whole
+    assert not (tmp_path / 'episodes').exists() or not list((tmp_path / 'episodes').iterdir())
+    assert not learner.call('status').found  # nothing was started
