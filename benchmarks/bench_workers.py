@@ -112,9 +112,8 @@ def _max_difference(a: dict, b: dict) -> float:
 
 def engine_rate(trajectories: dict) -> float:
     """Rollouts per second of the rollout engine alone, in this process (no DDS, no split)."""
-    from wam_sim_bridge.core.rollouts import ArmCommand, RolloutEngine
-
     from wam_cell_description.kinematics import JOINT_NAMES
+    from wam_sim_bridge.core.rollouts import ArmCommand, RolloutEngine
 
     k, nt = trajectories['left'].positions.shape[:2]
     times = np.arange(nt) * DT
@@ -132,23 +131,102 @@ def engine_rate(trajectories: dict) -> float:
         engine.close()
 
 
-def transfer_bytes(trajectories: dict, backend) -> dict:
-    """Serialized bytes per rollout: the request's BimanualTrajectory and the measured one of the answer."""
-    from rclpy.serialization import serialize_message
+def _per_rollout(function, k: int, repeats: int = 3) -> float:
+    """Best-of-``repeats`` seconds of ``function()`` divided by ``k``."""
+    best = float('inf')
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        function()
+        best = min(best, time.perf_counter() - t0)
+    return best / k
 
-    from wam_dmp_node.ros.backends import _rollout_msgs
 
-    one = {arm: type(r)(r.positions[:1], r.velocities[:1], r.accelerations[:1]) for arm, r in trajectories.items()}
-    request = _rollout_msgs(one, DT)[0]
+def conversion_costs(trajectories: dict) -> dict:
+    """Seconds per rollout of what surrounds the physics, each measured alone in this process.
+
+    ``learner``: the request's messages, their serialization, the answer's deserialization and its
+    arrays (SimBackend, serial in the learner); ``worker``: the request's deserialization, the
+    commands, the answer's messages and serialization, and the pipe to the physics process (in
+    each worker, in parallel). Bytes: one serialized rollout each way.
+    """
+    import pickle
+
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from wam_cell_description.kinematics import JOINT_NAMES
+    from wam_cell_description.ros.conversions import trajectory_fields, trajectory_msg
+    from wam_dmp_node.ros.backends import SimBackend, _rollout_msgs
+    from wam_learning_msgs.msg import BimanualTrajectory
     from wam_learning_msgs.srv import ExecuteRollouts
+    from wam_sim_bridge.core.rollouts import ArmCommand
 
-    client = backend._client(backend.services[0])
-    future = client.call_async(ExecuteRollouts.Request(rollouts=[request], sample_dt=DT))
-    deadline = time.monotonic() + 30
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    response = future.result()
-    return {'request': len(serialize_message(request)), 'answer': len(serialize_message(response.measured[0]))}
+    k, nt = trajectories['left'].positions.shape[:2]
+    times = np.arange(nt) * DT
+    msgs = _rollout_msgs(trajectories, DT)
+    request = ExecuteRollouts.Request(rollouts=msgs, sample_dt=DT)
+    request_bytes = serialize_message(request)
+
+    def answer_msgs():
+        return [
+            BimanualTrajectory(
+                **{
+                    arm: trajectory_msg(JOINT_NAMES, times, r.positions[i], r.velocities[i])
+                    for arm, r in trajectories.items()
+                }
+            )
+            for i in range(k)
+        ]
+
+    answer = ExecuteRollouts.Response(
+        success=True, measured=answer_msgs(), tracking_rms=[0.0] * k, valid=[True] * k, rollout_messages=[''] * k
+    )
+    answer_bytes = serialize_message(answer)
+    backend = SimBackend.__new__(SimBackend)  # only its answer parser, no node
+    backend.dt = DT
+
+    def commands():
+        return [{arm: ArmCommand(*trajectory_fields(getattr(m, arm))) for arm in trajectories} for m in msgs]
+
+    def pipe():
+        return pickle.loads(pickle.dumps(commands())), pickle.loads(pickle.dumps(answer_msgs()))
+
+    learner = {
+        'request_messages': _per_rollout(lambda: _rollout_msgs(trajectories, DT), k),
+        'serialize_request': _per_rollout(lambda: serialize_message(request), k),
+        'deserialize_answer': _per_rollout(lambda: deserialize_message(answer_bytes, ExecuteRollouts.Response), k),
+        'answer_arrays': _per_rollout(lambda: backend._measured(answer, range(k), nt, list(trajectories), ''), k),
+    }
+    worker = {
+        'deserialize_request': _per_rollout(lambda: deserialize_message(request_bytes, ExecuteRollouts.Request), k),
+        'commands': _per_rollout(commands, k),
+        'answer_messages': _per_rollout(answer_msgs, k),
+        'serialize_answer': _per_rollout(lambda: serialize_message(answer), k),
+        'pipe_pickle': _per_rollout(pipe, k),
+    }
+    return {
+        'learner_s_per_rollout': learner,
+        'worker_s_per_rollout': worker,
+        'learner_total': sum(learner.values()),
+        'worker_total': sum(worker.values()),
+        'bytes_per_rollout': {'request': len(request_bytes) / k, 'answer': len(answer_bytes) / k},
+    }
+
+
+GIGABIT = 125e6  # bytes/s on the learner's link
+MODEL_WORKERS = (1, 2, 8, 32, 128)
+
+
+def model(k: int, compute: float, costs: dict, overhead: float, bandwidth: float | None) -> dict:
+    """Predicted wall seconds of a batch and speed-up over one worker, per number of workers N.
+
+    T(N) = o + K s_L + ceil(K/N) (c + s_W) + K (b_out + b_back) / B: the learner's conversions are
+    serial, each worker's share runs in parallel, every byte crosses the learner's one link
+    (B = None: shared memory, no transfer term). docs/scaling.md.
+    """
+    s_l, s_w = costs['learner_total'], costs['worker_total']
+    wire = 0.0 if bandwidth is None else sum(costs['bytes_per_rollout'].values()) / bandwidth
+    walls = {n: overhead + k * (s_l + wire) + int(np.ceil(k / n)) * (compute + s_w) for n in MODEL_WORKERS}
+    return {str(n): {'wall_s': w, 'rollouts_per_s': k / w, 'speedup': walls[1] / w} for n, w in walls.items()}
 
 
 def _wait_ready(backend, timeout: float = 60.0) -> None:
@@ -176,7 +254,6 @@ def measure(client: Client, one: list[str], two: list[str], k: int, repeats: int
     difference = max(_max_difference(reference, x) for x in (split, out1, out2))
     tiny = batch(1, seconds=0.02)
     overhead = float(np.median([_timed(single, tiny)[0] for _ in range(10)]))
-    sizes = transfer_bytes(trajectories, single)
     rates = {n: k / float(np.median(w)) for n, w in walls.items()}
     return {
         'rollouts_per_s_1': rates[1],
@@ -185,7 +262,7 @@ def measure(client: Client, one: list[str], two: list[str], k: int, repeats: int
         'walls_1': walls[1],
         'walls_2': walls[2],
         'batch_overhead_s': overhead,
-        'bytes_per_rollout': sizes,
+        'rollouts_executed': k * (2 + 2 * repeats) + 10,
         'max_difference_rad': difference,
         'rates_measured_by_backend': double.pool.rates,
     }
@@ -221,30 +298,33 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--rollouts', type=int, default=75)
     parser.add_argument('--repeats', type=int, default=5)
-    parser.add_argument('--netns', action='store_true', help='also run the workers in network namespaces (root)')
+    parser.add_argument('--no-netns', action='store_true', help='skip the run in network namespaces (needs root)')
     args = parser.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(161, 200)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     load_before = os.getloadavg()
-    result: dict = {'rollouts': args.rollouts, 'rollout_seconds': 1.0, 'target_ratio': TARGET}
-    result['engine_rollouts_per_s'] = engine_rate(batch(args.rollouts))
+    k = args.rollouts
+    result: dict = {'rollouts': k, 'rollout_seconds': 1.0, 'target_ratio': TARGET}
+    result['engine_rollouts_per_s'] = engine_rate(batch(k))
+    result['costs'] = conversion_costs(batch(k))
     names = ['/bench_w1', '/bench_w2']
     workers = [_start([_exe('wam_sim_bridge', 'rollout_worker'), '--ros-args', '-r', f'__ns:={n}']) for n in names]
     client = Client()
     try:
         result['shared_memory'] = measure(
-            client,
-            [f'{names[0]}/execute_rollouts'],
-            [f'{n}/execute_rollouts' for n in names],
-            args.rollouts,
-            args.repeats,
+            client, [f'{names[0]}/execute_rollouts'], [f'{n}/execute_rollouts' for n in names], k, args.repeats
         )
     finally:
         client.close()
         for proc in workers:
             _stop(proc)
-    if args.netns:
+    if not args.no_netns and os.geteuid() == 0:
         result['network_namespaces'] = netns_run(args, names)
+    compute = 1.0 / result['engine_rollouts_per_s']
+    local = result['shared_memory']
+    result['model_shared_memory'] = model(k, compute, result['costs'], local['batch_overhead_s'], None)
+    remote = result.get('network_namespaces', local)
+    result['model_gigabit'] = model(k, compute, result['costs'], remote['batch_overhead_s'], GIGABIT)
     result['load_average_before'] = load_before
     result['load_average_after'] = os.getloadavg()
     report(result)
@@ -253,49 +333,88 @@ def main() -> int:
     return 0
 
 
+def _veth_bytes() -> int:
+    """Bytes sent and received so far by the host ends of the namespaces' links."""
+    total = 0
+    for ns in NETNS:
+        for direction in ('tx_bytes', 'rx_bytes'):
+            total += int(pathlib.Path(f'/sys/class/net/{ns}h/statistics/{direction}').read_text())
+    return total
+
+
 def netns_run(args, names: list[str]) -> dict:
     """The same measurement with each worker in its own network namespace: UDP over a bridge, subnet discovery."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+    saved = {key: os.environ.get(key) for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS')}
+    # Shared memory crosses network namespaces (one /dev/shm): UDP only, so every byte takes the links.
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
     _netns_up()
     workers = []
     try:
         for ns, name in zip(NETNS, names):
             cmd = ['ip', 'netns', 'exec', ns, _exe('wam_sim_bridge', 'rollout_worker'), '--ros-args', '-r']
-            workers.append(_start([*cmd, f'__ns:={name}'], env))
+            workers.append(_start([*cmd, f'__ns:={name}'], dict(os.environ)))
         client = Client()
         try:
-            return measure(
+            before = _veth_bytes()
+            out = measure(
                 client,
                 [f'{names[0]}/execute_rollouts'],
                 [f'{n}/execute_rollouts' for n in names],
                 args.rollouts,
                 args.repeats,
             )
+            out['wire_bytes_per_rollout'] = (_veth_bytes() - before) / out['rollouts_executed']
+            return out
         finally:
             client.close()
     finally:
         for proc in workers:
             _stop(proc)
         _netns_down()
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def report(result: dict) -> None:
-    print(f'{result["rollouts"]} one-second two-arm rollouts per batch')
+    k = result['rollouts']
+    costs = result['costs']
+    print(f'{k} one-second two-arm rollouts per batch')
     print(f'rollout engine alone, in process: {result["engine_rollouts_per_s"]:.1f} rollouts/s')
-    for label, key in (
-        ('shared memory (one host)', 'shared_memory'),
-        ('network namespaces (UDP)', 'network_namespaces'),
+    print(
+        f'per rollout: learner conversions {1e3 * costs["learner_total"]:.2f} ms (serial), worker conversions '
+        f'{1e3 * costs["worker_total"]:.2f} ms; serialized {costs["bytes_per_rollout"]["request"]:.0f} B out, '
+        f'{costs["bytes_per_rollout"]["answer"]:.0f} B back'
+    )
+    for label, key, model_key in (
+        ('shared memory (one host)', 'shared_memory', 'model_shared_memory'),
+        ('network namespaces (UDP over a bridge)', 'network_namespaces', None),
     ):
         if key not in result:
             continue
         r = result[key]
+        wire = (
+            f', {r["wire_bytes_per_rollout"]:.0f} B per rollout on the links' if 'wire_bytes_per_rollout' in r else ''
+        )
         print(
             f'{label}: 1 worker {r["rollouts_per_s_1"]:.1f} rollouts/s, 2 workers {r["rollouts_per_s_2"]:.1f} '
             f'rollouts/s, ratio {r["ratio"]:.2f} (target >= {TARGET}); one-rollout batch '
-            f'{1e3 * r["batch_overhead_s"]:.1f} ms; bytes per rollout {r["bytes_per_rollout"]["request"]} out, '
-            f'{r["bytes_per_rollout"]["answer"]} back; max difference 1 vs 2 workers {r["max_difference_rad"]:.1e} rad'
+            f'{1e3 * r["batch_overhead_s"]:.1f} ms{wire}; '
+            f'largest difference 1 vs 2 workers {r["max_difference_rad"]:.1e} rad'
         )
+        if model_key:
+            m = result[model_key]
+            print(
+                f'  model here: 1 worker {m["1"]["rollouts_per_s"]:.1f}, 2 workers {m["2"]["rollouts_per_s"]:.1f} '
+                f'rollouts/s (ratio {m["2"]["speedup"]:.2f})'
+            )
+    g = result['model_gigabit']
+    print(
+        'model, gigabit network (not measured): speed-up over one worker '
+        + ', '.join(f'{n} workers {g[str(n)]["speedup"]:.2f}x' for n in MODEL_WORKERS[1:])
+    )
     print(f'load average before {result["load_average_before"]}, after {result["load_average_after"]}')
 
 

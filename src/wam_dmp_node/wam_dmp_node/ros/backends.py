@@ -90,6 +90,7 @@ class BackendError(RuntimeError):
 SIM_WALL_PER_SIMULATED_SECOND = 10.0  # a new worker's wait: execute_timeout + this x simulated time
 TIMED_OUT = 'timed out'
 NEW_CLIENT_WAIT = 1.0  # s, for the clients of newly seen rollout servers to match them
+SERVER_WAIT = 5.0  # s, at a batch's start, for a rollout server to be there
 
 
 def _wait(future, timeout: float, alive=lambda: True, what: str = 'call', context=None) -> object:
@@ -221,7 +222,7 @@ class SimBackend:
 
         With ``wait``, waits (bounded) for one at least, and on the first batch for every listed one.
         """
-        deadline = time.monotonic() + min(self.timeout, DISCOVERY_TIMEOUT)
+        deadline = time.monotonic() + min(self.timeout, SERVER_WAIT)
         while True:
             names = rollout_servers(self.services, self.node.get_service_names_and_types(), self.discover)
             new = [name for name in names if name not in self._clients]
@@ -247,7 +248,8 @@ class SimBackend:
                 raise BackendError('the sim backend: the node is shutting down')
             if batch.assembly.pending:
                 out = set(batch.calls) | set(batch.failed)
-                free = [w for w in self._ready(wait=not batch.calls) if w not in out]
+                # Discovery is waited for at a batch's start only: once a worker failed, whoever is left goes on.
+                free = [w for w in self._ready(wait=not out) if w not in out]
                 if not free and not batch.calls:
                     why = '; '.join(f'{w}: {reason}' for w, reason in batch.failed.items()) or 'none is available'
                     raise BackendError(f'no rollout worker left for {len(batch.assembly.pending)} rollouts ({why})')
