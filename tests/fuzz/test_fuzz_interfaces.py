@@ -576,6 +576,8 @@ def test_start_and_stop_recording(cell, path, topics):
         assert stop.success, stop.message
         assert path in ('default', 'new', 'nested', 'nul'), f'{path} accepted: {response.message}'
         expected = set(topics) if topics else set(STATE_TOPICS.values()) | set(driver.topics(driver.POSE).values())
+        if expected & set(STATE_TOPICS.values()):  # an arm's joint states: the cell as a robot too
+            expected |= {'/robot_description', '/tf_static', '/tf'}
         assert set(read_info(response.path).channels) == expected
     else:
         assert response.message and not stop.success
