@@ -1,5 +1,6 @@
 """Pictures of a recording (wam-plot) and the viewer layout shipped in docs/ (docs/design.md §10.2, 13)."""
 
+import collections
 import json
 import pathlib
 import re
@@ -7,10 +8,13 @@ import subprocess
 
 import numpy as np
 from ros_harness import executable
+from rosbags.highlevel import AnyReader
+from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 
 from wam_cell_description import kinematics as kin
-from wam_cell_description.frames import WORLD_FRAME
+from wam_cell_description.frames import WORLD_FRAME, joint_transforms
+from wam_cell_description.urdf import cell_urdf
 from wam_dmp_node.core.files.episode_files import write_motion_mcap
 from wam_dmp_node.core.files.robot_frames import ROBOT_DESCRIPTION_TOPIC
 from wam_dmp_node.core.learning import Episode, EpisodeConfig
@@ -59,6 +63,26 @@ def learned_motion(tmp_path) -> pathlib.Path:
     path = tmp_path / 'learned_motion.mcap'
     write_motion_mcap(path, episode.model.dt, episode.mean_trajectories(), None, episode.task.cell)
     return path, episode
+
+
+def test_a_learned_motion_is_a_robot_for_an_independent_reader(tmp_path):
+    path, episode = learned_motion(tmp_path)
+    commanded = episode.mean_trajectories()
+    counts = collections.Counter()
+    with AnyReader([path]) as bag:
+        for connection, _, raw in bag.messages():
+            msg = bag.deserialize(raw, connection.msgtype)
+            if connection.topic == '/tf':
+                arm = msg.transforms[0].child_frame_id.split('_')[0]
+                k = counts[arm]
+                counts[arm] += 1
+                expected = joint_transforms(arm, commanded[arm].positions[0][k])
+                rotation = msg.transforms[-1].transform.rotation
+                quat = Rotation.from_matrix(expected[-1].matrix[:3, :3]).as_quat()
+                assert abs(abs(np.dot(quat, [rotation.x, rotation.y, rotation.z, rotation.w])) - 1.0) < 1e-12
+            elif connection.topic == '/robot_description':
+                assert msg.data == cell_urdf(episode.task.cell)
+    assert dict(counts) == {arm: commanded[arm].positions.shape[1] for arm in kin.ARMS}
 
 
 def test_wam_plot_draws_both_arms_of_a_learned_motion(tmp_path):
