@@ -5,10 +5,11 @@ K = 75 one-second two-arm rollouts go through the learner's sim backend
 reassembly) to ``rollout_worker`` processes (no 500 Hz loop), first to one worker (the baseline),
 then split between two, alternating, in the same run. Also measured, for the scaling model of
 docs/scaling.md: the engine's own rate in this process (the compute per rollout), the wall time of
-a one-rollout batch (the per-batch overhead) and the serialized bytes per rollout each way. With
-``--netns`` (root only) the same two-worker batch runs again with each worker in a network
-namespace of its own on a bridge, over UDP (no shared memory), discovery on the subnet.
-Prints the figures and ratios and writes benchmarks/results/workers.json.
+a one-rollout batch (the per-batch overhead), the conversions per rollout on each side and the
+serialized bytes per rollout each way. As root (unless ``--no-netns``) the same measurement runs
+again with each worker in a network namespace of its own on a bridge, over UDP (no shared
+memory), discovery on the subnet, and counts the bytes on the links. Prints the figures, the
+ratios and the scaling model's predictions and writes benchmarks/results/workers.json.
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ def _max_difference(a: dict, b: dict) -> float:
 
 
 def engine_rate(trajectories: dict) -> float:
-    """Rollouts per second of the rollout engine alone, in this process (no DDS, no split)."""
+    """Rollouts per second of the rollout engine alone, in this process (no DDS, no split), best of 3."""
     from wam_cell_description.kinematics import JOINT_NAMES
     from wam_sim_bridge.core.rollouts import ArmCommand, RolloutEngine
 
@@ -124,9 +125,7 @@ def engine_rate(trajectories: dict) -> float:
     engine = RolloutEngine()
     try:
         engine.run(commands[:2], DT)
-        t0 = time.perf_counter()
-        engine.run(commands, DT)
-        return k / (time.perf_counter() - t0)
+        return 1.0 / _per_rollout(lambda: engine.run(commands, DT), k)
     finally:
         engine.close()
 
@@ -158,7 +157,7 @@ def conversion_costs(trajectories: dict) -> dict:
     from wam_dmp_node.ros.backends import SimBackend, _rollout_msgs
     from wam_learning_msgs.msg import BimanualTrajectory
     from wam_learning_msgs.srv import ExecuteRollouts
-    from wam_sim_bridge.core.rollouts import ArmCommand
+    from wam_sim_bridge.core.rollouts import ArmCommand, RolloutResult
 
     k, nt = trajectories['left'].positions.shape[:2]
     times = np.arange(nt) * DT
@@ -187,8 +186,21 @@ def conversion_costs(trajectories: dict) -> dict:
     def commands():
         return [{arm: ArmCommand(*trajectory_fields(getattr(m, arm))) for arm in trajectories} for m in msgs]
 
-    def pipe():
-        return pickle.loads(pickle.dumps(commands())), pickle.loads(pickle.dumps(answer_msgs()))
+    sent = commands()
+    results = [
+        RolloutResult(
+            True,
+            '',
+            times,
+            {arm: r.positions[i] for arm, r in trajectories.items()},
+            {arm: r.velocities[i] for arm, r in trajectories.items()},
+            0.0,
+        )
+        for i in range(k)
+    ]
+
+    def pipe():  # the commands to the physics process and its results back
+        return pickle.loads(pickle.dumps(sent)), pickle.loads(pickle.dumps(results))
 
     learner = {
         'request_messages': _per_rollout(lambda: _rollout_msgs(trajectories, DT), k),
@@ -238,33 +250,44 @@ def _wait_ready(backend, timeout: float = 60.0) -> None:
 
 
 def measure(client: Client, one: list[str], two: list[str], k: int, repeats: int) -> dict:
-    """Median rollouts/s of one and of two workers, alternating, on the same batch; results compared."""
+    """Median rollouts/s of one and of two workers, alternating, on the same batch; results compared.
+
+    One backend serves both settings (its list of services switched between batches): a service
+    answers every client it has, so a second backend's clients would receive, and deserialize,
+    the first one's answers too.
+    """
     trajectories = batch(k)
-    single, double = client.backend(one), client.backend(two)
-    _wait_ready(double)
-    # Warm-up: first calls (discovery of the answer path, imports in the workers) and first rates.
-    _, reference = _timed(single, trajectories)
-    _, split = _timed(double, trajectories)
+    backend = client.backend(two)
+    _wait_ready(backend)
+
+    def run(services: list[str], batch_: dict) -> tuple[float, dict]:
+        backend.services = services
+        return _timed(backend, batch_)
+
+    # Warm-up: first calls (the answer path, the workers' physics processes) and first rates.
+    _, reference = run(one, trajectories)
+    _, split = run(two, trajectories)
     walls = {1: [], 2: []}
     for _ in range(repeats):
-        wall, out1 = _timed(single, trajectories)
+        wall, out1 = run(one, trajectories)
         walls[1].append(wall)
-        wall, out2 = _timed(double, trajectories)
+        wall, out2 = run(two, trajectories)
         walls[2].append(wall)
     difference = max(_max_difference(reference, x) for x in (split, out1, out2))
     tiny = batch(1, seconds=0.02)
-    overhead = float(np.median([_timed(single, tiny)[0] for _ in range(10)]))
+    overhead = float(np.median([run(one, tiny)[0] for _ in range(10)]))
     rates = {n: k / float(np.median(w)) for n, w in walls.items()}
     return {
         'rollouts_per_s_1': rates[1],
         'rollouts_per_s_2': rates[2],
         'ratio': rates[2] / rates[1],
+        'best_ratio': min(walls[1]) / min(walls[2]),
         'walls_1': walls[1],
         'walls_2': walls[2],
         'batch_overhead_s': overhead,
         'rollouts_executed': k * (2 + 2 * repeats) + 10,
         'max_difference_rad': difference,
-        'rates_measured_by_backend': double.pool.rates,
+        'rates_measured_by_backend': dict(backend.pool.rates),
     }
 
 
@@ -299,15 +322,19 @@ def main() -> int:
     parser.add_argument('--rollouts', type=int, default=75)
     parser.add_argument('--repeats', type=int, default=5)
     parser.add_argument('--no-netns', action='store_true', help='skip the run in network namespaces (needs root)')
+    parser.add_argument('--netns-part', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    names = ['/bench_w1', '/bench_w2']
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(161, 200)))
+    if args.netns_part:
+        print(json.dumps(netns_part(args, names)))
+        return 0
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     load_before = os.getloadavg()
     k = args.rollouts
     result: dict = {'rollouts': k, 'rollout_seconds': 1.0, 'target_ratio': TARGET}
     result['engine_rollouts_per_s'] = engine_rate(batch(k))
     result['costs'] = conversion_costs(batch(k))
-    names = ['/bench_w1', '/bench_w2']
     workers = [_start([_exe('wam_sim_bridge', 'rollout_worker'), '--ros-args', '-r', f'__ns:={n}']) for n in names]
     client = Client()
     try:
@@ -333,26 +360,36 @@ def main() -> int:
     return 0
 
 
-def _veth_bytes() -> int:
-    """Bytes sent and received so far by the host ends of the namespaces' links."""
-    total = 0
+def _veth_bytes() -> np.ndarray:
+    """Bytes so far toward the workers and back from them, on the host ends of the namespaces' links."""
+    total = np.zeros(2)
     for ns in NETNS:
-        for direction in ('tx_bytes', 'rx_bytes'):
-            total += int(pathlib.Path(f'/sys/class/net/{ns}h/statistics/{direction}').read_text())
+        for i, direction in enumerate(('tx_bytes', 'rx_bytes')):
+            total[i] += int(pathlib.Path(f'/sys/class/net/{ns}h/statistics/{direction}').read_text())
     return total
 
 
 def netns_run(args, names: list[str]) -> dict:
-    """The same measurement with each worker in its own network namespace: UDP over a bridge, subnet discovery."""
-    saved = {key: os.environ.get(key) for key in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS')}
-    # Shared memory crosses network namespaces (one /dev/shm): UDP only, so every byte takes the links.
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+    """The same measurement with each worker in its own network namespace: UDP over a bridge, subnet discovery.
+
+    In a process of its own: the middleware takes its discovery range and transports once per
+    process. Shared memory crosses network namespaces (one /dev/shm), so UDP only: every byte takes
+    the links.
+    """
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+    cmd = [sys.executable, __file__, '--netns-part', '--rollouts', str(args.rollouts), '--repeats', str(args.repeats)]
+    done = subprocess.run(cmd, env=env, check=True, stdout=subprocess.PIPE, text=True, timeout=900)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def netns_part(args, names: list[str]) -> dict:
+    """The netns measurement itself (``--netns-part``): links up, two workers, measure, links down."""
     _netns_up()
     workers = []
     try:
         for ns, name in zip(NETNS, names):
             cmd = ['ip', 'netns', 'exec', ns, _exe('wam_sim_bridge', 'rollout_worker'), '--ros-args', '-r']
-            workers.append(_start([*cmd, f'__ns:={name}'], dict(os.environ)))
+            workers.append(_start([*cmd, f'__ns:={name}']))
         client = Client()
         try:
             before = _veth_bytes()
@@ -363,7 +400,8 @@ def netns_run(args, names: list[str]) -> dict:
                 args.rollouts,
                 args.repeats,
             )
-            out['wire_bytes_per_rollout'] = (_veth_bytes() - before) / out['rollouts_executed']
+            out_bytes, back_bytes = (_veth_bytes() - before) / out['rollouts_executed']
+            out['wire_bytes_per_rollout'] = {'out': out_bytes, 'back': back_bytes}
             return out
         finally:
             client.close()
@@ -371,11 +409,6 @@ def netns_run(args, names: list[str]) -> dict:
         for proc in workers:
             _stop(proc)
         _netns_down()
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
 
 
 def report(result: dict) -> None:
@@ -395,12 +428,12 @@ def report(result: dict) -> None:
         if key not in result:
             continue
         r = result[key]
-        wire = (
-            f', {r["wire_bytes_per_rollout"]:.0f} B per rollout on the links' if 'wire_bytes_per_rollout' in r else ''
-        )
+        wire = r.get('wire_bytes_per_rollout')
+        wire = f', on the links {wire["out"]:.0f} B out and {wire["back"]:.0f} B back per rollout' if wire else ''
         print(
             f'{label}: 1 worker {r["rollouts_per_s_1"]:.1f} rollouts/s, 2 workers {r["rollouts_per_s_2"]:.1f} '
-            f'rollouts/s, ratio {r["ratio"]:.2f} (target >= {TARGET}); one-rollout batch '
+            f'rollouts/s, ratio {r["ratio"]:.2f} (target >= {TARGET}; of the best walls {r["best_ratio"]:.2f}); '
+            f'one-rollout batch '
             f'{1e3 * r["batch_overhead_s"]:.1f} ms{wire}; '
             f'largest difference 1 vs 2 workers {r["max_difference_rad"]:.1e} rad'
         )

@@ -127,15 +127,17 @@ def _derivative(values: np.ndarray, dt: float) -> np.ndarray:
     return np.gradient(values, dt, axis=-2)
 
 
+def _rollout_msg(trajectories: Trajectories, dt: float, i: int) -> BimanualTrajectory:
+    """Rollout ``i`` of the batch as a command message."""
+    pair = BimanualTrajectory()
+    for arm, rollouts in trajectories.items():
+        setattr(pair, arm, sampled_trajectory_msg(JOINT_NAMES, dt, rollouts.positions[i], rollouts.velocities[i]))
+    return pair
+
+
 def _rollout_msgs(trajectories: Trajectories, dt: float) -> list[BimanualTrajectory]:
     k = next(iter(trajectories.values())).positions.shape[0]
-    batch = []
-    for i in range(k):
-        pair = BimanualTrajectory()
-        for arm, rollouts in trajectories.items():
-            setattr(pair, arm, sampled_trajectory_msg(JOINT_NAMES, dt, rollouts.positions[i], rollouts.velocities[i]))
-        batch.append(pair)
-    return batch
+    return [_rollout_msg(trajectories, dt, i) for i in range(k)]
 
 
 @dataclass
@@ -160,13 +162,21 @@ class _Batch:
     """One batch in flight: its assembly, requests, the shares out and the workers out of it."""
 
     assembly: BatchAssembly
-    msgs: list
+    trajectories: Trajectories
+    dt: float
     seconds: float  # simulated per rollout
     arms: list[str]
     nt: int
     calls: dict[str, _Call] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
     wake: threading.Event = field(default_factory=threading.Event)
+    msgs: dict[int, BimanualTrajectory] = field(default_factory=dict)
+
+    def msg(self, i: int) -> BimanualTrajectory:
+        """Rollout ``i``'s message, built when first sent: a worker starts on its share while the next is built."""
+        if i not in self.msgs:
+            self.msgs[i] = _rollout_msg(self.trajectories, self.dt, i)
+        return self.msgs[i]
 
     def cancel_all(self) -> None:
         for call in self.calls.values():
@@ -238,10 +248,9 @@ class SimBackend:
 
     def execute(self, trajectories: Trajectories) -> dict[str, Rollouts]:
         """The batch executed by the workers, without the collision screen; BackendError when none is left."""
-        msgs = _rollout_msgs(trajectories, self.dt)
-        nt = next(iter(trajectories.values())).positions.shape[1]
+        k, nt = next(iter(trajectories.values())).positions.shape[:2]
         seconds = nt * self.dt  # simulated per rollout: a slow machine simulates slower than real time
-        batch = _Batch(BatchAssembly(len(msgs)), msgs, seconds, list(trajectories), nt)
+        batch = _Batch(BatchAssembly(k), trajectories, self.dt, seconds, list(trajectories), nt)
         while not batch.assembly.done:
             if not self.node.context.ok():
                 batch.cancel_all()
@@ -284,7 +293,7 @@ class SimBackend:
         shares = self.pool.split(indices, workers)
         for worker, share in shares.items():
             batch.assembly.assign(worker, share)
-            request = ExecuteRollouts.Request(rollouts=[batch.msgs[i] for i in share], sample_dt=self.dt)
+            request = ExecuteRollouts.Request(rollouts=[batch.msg(i) for i in share], sample_dt=self.dt)
             late, failed = self.pool.deadlines(worker, len(share) * batch.seconds)
             now = time.monotonic()
             future = self._client(worker).call_async(request)
