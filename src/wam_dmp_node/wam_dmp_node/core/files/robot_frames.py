@@ -35,26 +35,38 @@ def _stamp(ns: int) -> Dict[str, int]:
     return {'sec': int(ns) // 1_000_000_000, 'nanosec': int(ns) % 1_000_000_000}
 
 
+def _tf_mapping(
+    stamp_ns: int, parents: Sequence[str], children: Sequence[str], translations: np.ndarray, quaternions: np.ndarray
+) -> Dict[str, Any]:
+    """A ``tf2_msgs/TFMessage`` mapping: one transform per parent, child, translation and rotation (x y z w)."""
+    header_stamp = _stamp(stamp_ns)
+    return {
+        'transforms': [
+            {
+                'header': {'stamp': header_stamp, 'frame_id': parent},
+                'child_frame_id': child,
+                'transform': {
+                    'translation': dict(zip('xyz', map(float, translation))),
+                    'rotation': dict(zip('xyzw', map(float, quat))),
+                },
+            }
+            for parent, child, translation, quat in zip(parents, children, translations, quaternions)
+        ]
+    }
+
+
 def tf_message(transforms: Sequence[FrameTransform], stamp_ns: int) -> Dict[str, Any]:
     """A ``tf2_msgs/TFMessage`` mapping of single (4x4) transforms, all stamped ``stamp_ns``."""
     if not transforms:
         return {'transforms': []}
     matrices = np.stack([t.matrix for t in transforms])
-    quaternions = Rotation.from_matrix(matrices[:, :3, :3]).as_quat()  # x, y, z, w
-    header_stamp = _stamp(stamp_ns)
-    return {
-        'transforms': [
-            {
-                'header': {'stamp': header_stamp, 'frame_id': t.parent},
-                'child_frame_id': t.child,
-                'transform': {
-                    'translation': dict(zip('xyz', map(float, m[:3, 3]))),
-                    'rotation': dict(zip('xyzw', map(float, quat))),
-                },
-            }
-            for t, m, quat in zip(transforms, matrices, quaternions)
-        ]
-    }
+    return _tf_mapping(
+        stamp_ns,
+        [t.parent for t in transforms],
+        [t.child for t in transforms],
+        matrices[:, :3, 3],
+        Rotation.from_matrix(matrices[:, :3, :3]).as_quat(),
+    )
 
 
 def joint_order(names: Sequence[str]) -> np.ndarray | None:
@@ -71,22 +83,7 @@ TfEncoder = Callable[[ArmFrames, int, np.ndarray], bytes]
 
 def arm_tf_message(frames: ArmFrames, stamp_ns: int, quaternions: np.ndarray) -> Dict[str, Any]:
     """The ``tf2_msgs/TFMessage`` mapping of an arm's seven joint transforms."""
-    header_stamp = _stamp(stamp_ns)
-    return {
-        'transforms': [
-            {
-                'header': {'stamp': header_stamp, 'frame_id': parent},
-                'child_frame_id': child,
-                'transform': {
-                    'translation': dict(zip('xyz', map(float, translation))),
-                    'rotation': dict(zip('xyzw', map(float, quat))),
-                },
-            }
-            for parent, child, translation, quat in zip(
-                frames.parents, frames.children, JOINT_TRANSLATIONS, quaternions
-            )
-        ]
-    }
+    return _tf_mapping(stamp_ns, frames.parents, frames.children, JOINT_TRANSLATIONS, quaternions)
 
 
 class RobotFrameWriter:
