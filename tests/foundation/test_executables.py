@@ -65,7 +65,8 @@ def test_cell_launcher_starts_its_graph_and_exits_cleanly(ros_node, processes, s
     assert names.count('learner') == 1 and names.count('learner_streams') == 1, names
     assert processes.stop(proc, sig=sig, timeout=15.0) == 0, processes.log(proc)
     assert wait_until(lambda: not {'dmp', 'learner'} & _node_names(ros_node), 30.0, spin), (
-        f'cell left nodes running:\n{processes.log(proc)}'
+        f'cell left {sorted({"dmp", "learner"} & _node_names(ros_node))} on the graph 30 s after it exited:\n'
+        f'{processes.log(proc)}'
     )
 
 
