@@ -254,14 +254,18 @@ def measure(client: Client, one: list[str], two: list[str], k: int, repeats: int
 
     One backend serves both settings (its list of services switched between batches): a service
     answers every client it has, so a second backend's clients would receive, and deserialize,
-    the first one's answers too.
+    the first one's answers too. Each setting keeps its own measured rates: a worker alone on two
+    cores is faster than beside another, and rates from one setting would unbalance the other's split.
     """
+    from wam_dmp_node.core.learning.worker_pool import WorkerPool
+
     trajectories = batch(k)
     backend = client.backend(two)
     _wait_ready(backend)
+    pools = {len(s): WorkerPool(60.0, 10.0) for s in (one, two)}
 
     def run(services: list[str], batch_: dict) -> tuple[float, dict]:
-        backend.services = services
+        backend.services, backend.pool = services, pools[len(services)]
         return _timed(backend, batch_)
 
     # Warm-up: first calls (the answer path, the workers' physics processes) and first rates.
@@ -287,7 +291,7 @@ def measure(client: Client, one: list[str], two: list[str], k: int, repeats: int
         'batch_overhead_s': overhead,
         'rollouts_executed': k * (2 + 2 * repeats) + 10,
         'max_difference_rad': difference,
-        'rates_measured_by_backend': dict(backend.pool.rates),
+        'rates_measured_by_backend': dict(pools[len(two)].rates),
     }
 
 
@@ -320,7 +324,7 @@ def _netns_down() -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--rollouts', type=int, default=75)
-    parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--repeats', type=int, default=7)
     parser.add_argument('--no-netns', action='store_true', help='skip the run in network namespaces (needs root)')
     parser.add_argument('--netns-part', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
