@@ -228,16 +228,25 @@ GIGABIT = 125e6  # bytes/s on the learner's link
 MODEL_WORKERS = (1, 2, 8, 32, 128)
 
 
-def model(k: int, compute: float, costs: dict, overhead: float, bandwidth: float | None) -> dict:
+def model(k: int, compute: float, costs: dict, measured: dict, bandwidth: float | None, wire: float) -> dict:
     """Predicted wall seconds of a batch and speed-up over one worker, per number of workers N.
 
-    T(N) = o + K s_L + ceil(K/N) (c + s_W) + K (b_out + b_back) / B: the learner's conversions are
-    serial, each worker's share runs in parallel, every byte crosses the learner's one link
-    (B = None: shared memory, no transfer term). docs/scaling.md.
+    T(N) = o + n c_call + K (s_L + w / B) + ceil(K / n) (c + s_W), n = min(N, K): the batch's fixed
+    overhead o, the learner's own work per call c_call, its conversions s_L (serial), each share's
+    compute and conversions in parallel, and every rollout's w bytes across the learner's one link
+    of B bytes/s (B None: shared memory, no transfer term). docs/scaling.md.
     """
     s_l, s_w = costs['learner_total'], costs['worker_total']
-    wire = 0.0 if bandwidth is None else sum(costs['bytes_per_rollout'].values()) / bandwidth
-    walls = {n: overhead + k * (s_l + wire) + int(np.ceil(k / n)) * (compute + s_w) for n in MODEL_WORKERS}
+    per_byte = 0.0 if bandwidth is None else wire / bandwidth
+    walls = {}
+    for n_workers in MODEL_WORKERS:
+        n = min(n_workers, k)
+        walls[n_workers] = (
+            measured['batch_overhead_s']
+            + n * measured['call_cpu_s']
+            + k * (s_l + per_byte)
+            + int(np.ceil(k / n)) * (compute + s_w)
+        )
     return {str(n): {'wall_s': w, 'rollouts_per_s': k / w, 'speedup': walls[1] / w} for n, w in walls.items()}
 
 
@@ -280,6 +289,16 @@ def measure(client: Client, one: list[str], two: list[str], k: int, repeats: int
     difference = max(_max_difference(reference, x) for x in (split, out1, out2))
     tiny = batch(1, seconds=0.02)
     overhead = float(np.median([run(one, tiny)[0] for _ in range(10)]))
+    # The learner's own work per call, which adds up with the number of workers: the CPU time of two
+    # tiny rollouts sent to two workers less that of the same sent to one.
+    pair = batch(2, seconds=0.02)
+    cpu = {}
+    for services in (one, two):
+        start = time.process_time()
+        for _ in range(10):
+            run(services, pair)
+        cpu[len(services)] = (time.process_time() - start) / 10
+    call_cpu = max(0.0, cpu[2] - cpu[1])
     rates = {n: k / float(np.median(w)) for n, w in walls.items()}
     return {
         'rollouts_per_s_1': rates[1],
@@ -289,7 +308,8 @@ def measure(client: Client, one: list[str], two: list[str], k: int, repeats: int
         'walls_1': walls[1],
         'walls_2': walls[2],
         'batch_overhead_s': overhead,
-        'rollouts_executed': k * (2 + 2 * repeats) + 10,
+        'call_cpu_s': call_cpu,
+        'rollouts_executed': k * (2 + 2 * repeats) + 50,
         'max_difference_rad': difference,
         'rates_measured_by_backend': dict(pools[len(two)].rates),
     }
@@ -353,9 +373,12 @@ def main() -> int:
         result['network_namespaces'] = netns_run(args, names)
     compute = 1.0 / result['engine_rollouts_per_s']
     local = result['shared_memory']
-    result['model_shared_memory'] = model(k, compute, result['costs'], local['batch_overhead_s'], None)
+    result['model_shared_memory'] = model(k, compute, result['costs'], local, None, 0.0)
+    # Across machines: the overhead and the bytes on the links as measured between namespaces, if they were.
     remote = result.get('network_namespaces', local)
-    result['model_gigabit'] = model(k, compute, result['costs'], remote['batch_overhead_s'], GIGABIT)
+    wire = sum(remote.get('wire_bytes_per_rollout', result['costs']['bytes_per_rollout']).values())
+    result['model_gigabit'] = model(k, compute, result['costs'], remote, GIGABIT, wire)
+    result['model_gigabit_bytes_per_rollout'] = wire
     result['load_average_before'] = load_before
     result['load_average_after'] = os.getloadavg()
     report(result)
@@ -448,9 +471,14 @@ def report(result: dict) -> None:
                 f'rollouts/s (ratio {m["2"]["speedup"]:.2f})'
             )
     g = result['model_gigabit']
+    call = result.get('network_namespaces', result['shared_memory'])['call_cpu_s']
     print(
-        'model, gigabit network (not measured): speed-up over one worker '
-        + ', '.join(f'{n} workers {g[str(n)]["speedup"]:.2f}x' for n in MODEL_WORKERS[1:])
+        f'model, gigabit network (not measured; {result["model_gigabit_bytes_per_rollout"]:.0f} B per rollout, '
+        f'{1e3 * call:.2f} ms of the learner per call): '
+        + ', '.join(
+            f'{n} workers {g[str(n)]["rollouts_per_s"]:.0f} rollouts/s ({g[str(n)]["speedup"]:.2f}x)'
+            for n in MODEL_WORKERS
+        )
     )
     print(f'load average before {result["load_average_before"]}, after {result["load_average_after"]}')
 
