@@ -88,7 +88,6 @@ class BackendError(RuntimeError):
 
 
 SIM_WALL_PER_SIMULATED_SECOND = 10.0  # a new worker's wait: execute_timeout + this x simulated time
-TIMED_OUT = 'timed out'
 NEW_CLIENT_WAIT = 1.0  # s, for the clients of newly seen rollout servers to match them
 SERVER_WAIT = 5.0  # s, at a batch's start, for a rollout server to be there
 
@@ -186,7 +185,7 @@ class _Batch:
 class SimBackend:
     """Batches split among rollout workers: every ExecuteRollouts server listed or, with ``discover``, found.
 
-    docs/scaling.md: each batch is split in proportion to the workers' measured throughput
+    docs/design.md §9.3, docs/scaling.md §2: each batch is split in proportion to the workers' measured throughput
     (core.learning.worker_pool), the shares go out at once and come back in the batch's order. A
     worker that refuses, fails, goes away or misses its share's deadline has that share re-sent to
     the others; only when none is left does the batch fail. The servers are looked up again
@@ -271,7 +270,7 @@ class SimBackend:
                 if call.future.done():
                     self._answered(batch, worker, call)
                 elif now > call.failed_at or not self._clients[worker].service_is_ready():
-                    why = f'{TIMED_OUT} after {call.failed_at - call.sent:.1f} s' if now > call.failed_at else 'gone'
+                    why = f'timed out after {call.failed_at - call.sent:.1f} s' if now > call.failed_at else 'gone'
                     self._give_up(batch, worker, why)
                 elif not batch.assembly.open(worker):  # others did its rollouts: it is only late
                     self._give_up(batch, worker, None)

@@ -6,11 +6,12 @@ rollout, wam_sim_bridge.core.rollouts), so which worker runs it changes when it 
 what comes back: the split only has to be fast, and the assembly exact.
 
 - ``WorkerPool`` keeps each worker's measured throughput (simulated seconds per wall second,
-  smoothed over batches), splits the pending rollouts of a batch in proportion to it, and gives the
-  wall-clock deadline a worker's share earns.
-- ``BatchAssembly`` records which worker holds which rollouts; a worker that fails gives its
-  rollouts back to be re-sent, and a result is taken once, for the rollouts that worker still
-  holds, in the batch's order: none lost, none counted twice.
+  smoothed over batches), splits the pending rollouts of a batch in proportion to it, and gives a
+  share its two wall-clock deadlines: late (its rollouts go to free workers too) and failed.
+- ``BatchAssembly`` records which workers hold which rollouts; a worker that fails gives its
+  rollouts back to be re-sent, and a result is taken once, for a rollout its worker still holds
+  and nobody has done, in the batch's order: none lost, none counted twice.
+- ``rollout_servers`` lists the servers to use: the configured ones, then those discovered by type.
 """
 
 from __future__ import annotations
