@@ -71,6 +71,13 @@ def test_a_rollout_does_not_depend_on_the_batch_or_its_order():
     finally:
         engine.close()
         other.close()
+    # The left arm alone, the right one held elsewhere: the commanded arm's result is the same.
+    held = RolloutEngine()
+    try:
+        elsewhere = held.run([batch[0]], 0.01, {'right': kin.HOME_IN_LIMITS + 0.3})[0]
+    finally:
+        held.close()
+    np.testing.assert_array_equal(elsewhere.positions['left'], reference[0].positions['left'])
     for got in (dict(zip(order, permuted)), dict(enumerate(alone))):
         for i, result in got.items():
             assert result.valid
