@@ -88,7 +88,7 @@ class BackendError(RuntimeError):
 
 
 SIM_WALL_PER_SIMULATED_SECOND = 10.0  # a new worker's wait: execute_timeout + this x simulated time
-NEW_CLIENT_WAIT = 1.0  # s, for the clients of newly seen rollout servers to match them
+NEW_CLIENT_WAIT = 2.0  # s in all, for the clients of newly seen rollout servers to match them
 SERVER_WAIT = 5.0  # s, at a batch's start, for a rollout server to be there
 
 
@@ -234,10 +234,13 @@ class SimBackend:
         deadline = time.monotonic() + min(self.timeout, SERVER_WAIT)
         while True:
             names = rollout_servers(self.services, self.node.get_service_names_and_types(), self.discover)
-            new = [name for name in names if name not in self._clients]
-            for name in new:
-                # A server just seen on the graph: its new client matches it within moments.
-                self._client(name).wait_for_service(timeout_sec=NEW_CLIENT_WAIT / len(new))
+            # Servers just seen on the graph: their new clients match them within moments (one that
+            # does not, e.g. a killed worker the graph still lists, costs at most this budget).
+            budget = time.monotonic() + NEW_CLIENT_WAIT
+            new = [self._client(name) for name in names if name not in self._clients]
+            while new and time.monotonic() < budget:
+                time.sleep(0.01)
+                new = [client for client in new if not client.service_is_ready()]
             ready = [name for name in names if self._client(name).service_is_ready()]
             listed = all(name in ready for name in self.services)
             if not wait or (ready and (listed or not self._first)) or time.monotonic() > deadline:
