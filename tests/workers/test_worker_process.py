@@ -1,4 +1,4 @@
-"""The rollout_worker executable as a process: default name, clean exits, a refused parameter (docs/scaling.md §1)."""
+"""The rollout_worker executable as a process (default name, clean exits, a refused parameter) and the learner's worker list (docs/scaling.md §1)."""
 
 import signal
 
@@ -35,3 +35,9 @@ def test_a_bad_parameter_is_refused_at_start(processes):
     proc = processes.start('wam_sim_bridge', 'rollout_worker', ros_args=('-p', 'hold_positions:=[0.1, 0.2]'))
     assert proc.wait(timeout=30.0) == 1
     assert 'hold_positions needs 7 finite values' in processes.log(proc)
+
+
+def test_the_learner_refuses_a_worker_list_it_cannot_use(processes):
+    proc = processes.start('wam_dmp_node', 'learner', ros_args=('-p', "sim_services:=['/w1/execute_rollouts', 'a b']"))
+    assert proc.wait(timeout=30.0) == 1
+    assert "parameter sim_services: 'a b' is no service name" in processes.log(proc)

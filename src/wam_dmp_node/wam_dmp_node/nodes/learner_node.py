@@ -23,8 +23,10 @@ from pathlib import Path
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.collision import DEFAULT_CLEARANCE
@@ -94,6 +96,13 @@ class LearnerNode(Node):
             None,
             'sim backend: the ExecuteRollouts services to split each batch among (empty: sim_service alone)',
         )
+        for name in self.sim_services:
+            try:  # a name no client can take fails the start, not the first sim episode
+                validate_full_topic_name(
+                    expand_topic_name(name, self.get_name(), self.get_namespace()), is_service=True
+                )
+            except (ValueError, TypeError) as error:
+                raise ValueError(f'parameter sim_services: {name!r} is no service name ({error})') from None
         self.sim_discovery = bool(
             p('sim_discovery', False, 'sim backend: also use every other ExecuteRollouts server on the graph')
         )
