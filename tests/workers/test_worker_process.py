@@ -1,4 +1,4 @@
-"""rollout_worker as a process (its name, clean exits, a bad parameter); the learner's worker list (docs/scaling.md §1)."""
+"""rollout_worker as a process (its name, clean exits, a bad parameter); the learner's worker list (scaling.md §1)."""
 
 import signal
 
