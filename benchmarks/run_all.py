@@ -28,6 +28,7 @@ BENCHMARKS = [  # script, arguments
     ('bench_recorder.py', ['--duration', '60']),
     ('bench_efficiency.py', []),
     ('bench_families.py', []),
+    ('bench_workers.py', []),
 ]
 
 
@@ -157,6 +158,18 @@ def rows() -> list[dict]:
                 baseline=_median_rollouts(by_name, peer),
                 ratio=f'{target["ratio"]:.2f}',
                 met=bool(target['met']),
+            )
+        )
+    workers = load('workers.json').get('shared_memory')
+    if workers:
+        out.append(
+            dict(
+                what='rollout workers, 75 × 1 s two-arm, 2 vs 1',
+                target='≥ 1.7×',
+                measured=f'{workers["rollouts_per_s_2"]:.1f} rollouts/s',
+                baseline=f'1 worker {workers["rollouts_per_s_1"]:.1f} rollouts/s',
+                ratio=f'{workers["ratio"]:.2f}',
+                met=workers['ratio'] >= 1.7,
             )
         )
     families = load('families.json')

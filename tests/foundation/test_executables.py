@@ -14,6 +14,7 @@ NODES = [
     ('wam_dmp_node', 'replay', 'replay'),
     ('wam_sim_bridge', 'sim_bridge', 'sim_bridge'),
     ('wam_sim_bridge', 'virtual_teacher', 'virtual_teacher'),
+    ('wam_sim_bridge', 'rollout_worker', 'rollout_worker'),
     ('wam_driver_adapter', 'driver_adapter', 'driver_adapter'),
 ]
 
