@@ -23,6 +23,7 @@ from wam_cell_description.frames import joint_transforms
 from wam_cell_description.kinematics import Cell, link_transforms
 from wam_dmp_node.core.files.mcap_qos import DEFAULT_QOS_PROFILE, parse_qos_profiles
 from wam_dmp_node.core.files.mcap_reader import read_info, read_messages
+from wam_dmp_node.nodes.recorder_node import TF_DECIMATION
 from wam_learning_msgs.srv import StartRecording
 
 ARMS = ['left', 'right']
@@ -125,7 +126,8 @@ def test_recording_layout_values_and_readers(publisher, processes, ros_node, tmp
             assert channel.metadata['topic_type_hash'].startswith('RIHS01_')
         counts = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
         # One /tf per joint-state sample of each arm; the description and static frames once.
-        assert counts['/tf'] == counts[JS[0]] + counts[JS[1]]
+        # One /tf per TF_DECIMATION joint-state samples of each arm (the first one included).
+        assert counts['/tf'] == sum(-(-counts[t] // TF_DECIMATION) for t in JS)
         assert counts['/tf_static'] == counts['/robot_description'] == 1
         check_bag_metadata(reader, counts)
         stats = summary.statistics
@@ -260,7 +262,8 @@ def test_sigkill_loses_at_most_the_last_second_and_the_file_is_recovered(publish
         kept[topic] = ks
     counts = {topic: sum(1 for m in messages if m.topic == topic) for topic in info.channels}
     # A sample's /tf follows it into the file: the kill may leave the last one of each arm without it.
-    assert 0 <= sum(counts[t] for t in JS) - counts['/tf'] <= len(JS)
+    due = sum(-(-counts[t] // TF_DECIMATION) for t in JS)
+    assert 0 <= due - counts['/tf'] <= len(JS)
     # Neither independent reader opens the file as the kill left it.
     with pytest.raises(Exception):
         with AnyReader([path]) as bag:

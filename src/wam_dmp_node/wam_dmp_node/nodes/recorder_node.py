@@ -43,6 +43,9 @@ from wam_dmp_node.core.files.robot_frames import TOPICS as FRAME_TOPICS
 from wam_dmp_node.core.files.robot_frames import RobotFrameWriter, joint_state_arms
 from wam_learning_msgs.srv import StartRecording
 
+# 100 Hz of /tf per arm at the cell's 500 Hz: smooth in a viewer, and a fifth of the frames' cost on the
+# recorder's one thread, which must keep up with 2 x 500 Hz of joint states on a loaded machine.
+TF_DECIMATION = 5
 DEFAULT_TOPICS = [driver.topic(arm, name) for arm in ARMS for name in (driver.JOINT_STATES, driver.POSE)]
 
 
@@ -140,7 +143,13 @@ class RecorderNode(Node):
             )
         )
         self.tf_decimation = int(
-            p('tf_decimation', 1, 'one /tf message per this many joint-state samples of an arm', low=1, high=1000)
+            p(
+                'tf_decimation',
+                TF_DECIMATION,
+                'one /tf message per this many joint-state samples of an arm (1: every sample)',
+                low=1,
+                high=1000,
+            )
         )
         self.cell = declare_cell(self)
         recover = bool(
