@@ -456,13 +456,22 @@ def episode_requests(draw):
     )
 
 
-@given(request=episode_requests())
-def test_start_episode(cell, request):
+def _files_of(cell: FuzzCell, request) -> None:
+    """Resolve a start's file stand-ins (demo_file, resume_from) to the fixture's files."""
     for name in ('demo_file', 'resume_from'):
         if getattr(request, name):
             setattr(request, name, cell.files[getattr(request, name)])
+
+
+def _folders(episodes: Path) -> set:
+    return set(episodes.iterdir()) if episodes.exists() else set()
+
+
+@given(request=episode_requests())
+def test_start_episode(cell, request):
+    _files_of(cell, request)
     episodes = cell.root / 'episodes'
-    folders_before = set(episodes.iterdir()) if episodes.exists() else set()
+    folders_before = _folders(episodes)
     arms_before = cell.arms_at_rest()
     response, took = cell.ask('learn', request, ANSWER_BOUND)
     cell.count('learner/start_episode', response.accepted)
@@ -474,7 +483,7 @@ def test_start_episode(cell, request):
         assert result.updates_done <= (request.num_updates or 10**6)
     else:
         assert response.message
-        assert (set(episodes.iterdir()) if episodes.exists() else set()) == folders_before
+        assert _folders(episodes) == folders_before
     cell.unchanged(arms_before)  # no backend drives the live arms here
     cell.alive()
 
@@ -483,11 +492,9 @@ def test_start_episode(cell, request):
 def test_learn_action(cell, request):
     """The LearnEpisode action: every goal accepted; a refused one aborted at once with its reason."""
     goal = LearnEpisode.Goal(**{name: getattr(request, name) for name in request.get_fields_and_field_types()})
-    for name in ('demo_file', 'resume_from'):
-        if getattr(goal, name):
-            setattr(goal, name, cell.files[getattr(goal, name)])
+    _files_of(cell, goal)
     episodes = cell.root / 'episodes'
-    folders_before = set(episodes.iterdir()) if episodes.exists() else set()
+    folders_before = _folders(episodes)
     arms_before = cell.arms_at_rest()
     sent = cell.learn_action.send_goal_async(goal)
     assert cell.client.wait_until(sent.done, ANSWER_BOUND), 'the goal was not answered'
@@ -504,7 +511,7 @@ def test_learn_action(cell, request):
     if refused:
         assert outcome.result().status == GoalStatus.STATUS_ABORTED and result.message
         assert len(result.task) <= len(request.task) and len(result.message) < 10_000
-        assert (set(episodes.iterdir()) if episodes.exists() else set()) == folders_before
+        assert _folders(episodes) == folders_before
     else:
         assert result.state in ('succeeded', 'cancelled'), result.message
         assert (episodes / result.episode_id / 'config.json').is_file()
