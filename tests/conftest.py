@@ -19,7 +19,7 @@ for package in ('wam_cell_description', 'wam_dmp_node', 'wam_sim_bridge', 'wam_d
     if source not in sys.path:
         sys.path.append(source)
 
-from ros_harness import ProcessGroup  # noqa: E402
+from ros_harness import ProcessGroup, resting_spin  # noqa: E402
 
 
 @pytest.fixture
@@ -57,9 +57,8 @@ def cell_client(ros_node):
     """make(kinds) -> a CellClient on the test's node (the facade the demo uses)."""
     from wam_bringup.cell_client import SERVICES, CellClient
 
-    def spin() -> None:
-        ros_node.executor_for_test.spin_once(timeout_sec=0.05)
-
+    # Rested: a test's node often also watches the arms' 500 Hz states (ros_harness.resting_spin).
+    spin = resting_spin(ros_node.executor_for_test)
     made = []
 
     def make(kinds=tuple(SERVICES)):

@@ -36,6 +36,20 @@ def wait_until(
     return predicate()
 
 
+def resting_spin(executor, rest: float = 0.004) -> Callable[[], None]:
+    """A poll that spins once, then rests ``rest`` s: for a test that watches 500 Hz topics newest-only.
+
+    Spun without rest, such a test takes every message (a callback each) and on two cores takes much
+    of the machine from the cell it tests; its newest-only readers need no more than this.
+    """
+
+    def spin() -> None:
+        executor.spin_once(timeout_sec=0.05)
+        time.sleep(rest)
+
+    return spin
+
+
 class ProcessGroup:
     """Processes started by one test, each logging to its own file."""
 

@@ -20,7 +20,7 @@ import pytest
 from driver_facts import served_by
 from rclpy.action import get_action_server_names_and_types_by_node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_harness import wait_until
+from ros_harness import resting_spin, wait_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -100,7 +100,7 @@ class _Arms:
 
 @pytest.mark.parametrize('interface', DRIVERS)
 def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_client, processes, tmp_path, interface):
-    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    spin = resting_spin(ros_node.executor_for_test)
     spec = driver_spec(interface)
     arms = _Arms(ros_node)
     # The driver side, seen by the test: its joint_states and command stream.
@@ -163,7 +163,9 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     rate_reader = ros_node.create_subscription(
         JointState, state_topic, lambda m: rate_stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec), 100
     )
-    assert wait_until(lambda: len(rate_stamps) > 50, 10.0, spin)
+    assert wait_until(
+        lambda: len(rate_stamps) > 50, 10.0, lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)
+    )
     ros_node.destroy_subscription(rate_reader)
     assert np.median(np.diff(rate_stamps[:50])) == pytest.approx(1.0 / spec.rate_hz, abs=1e-6)
 
@@ -218,7 +220,7 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     assert result.updates_done == 2 and np.all(np.isfinite(result.mean_rewards))
     if spec.trajectory_action is None:
         # Streamed set-points, one per tick (counted by a reader that keeps the newest: a lower bound).
-        assert len(commands) - streamed > 50, len(commands) - streamed
+        assert len(commands) - streamed > 50, f'{len(commands) - streamed} set-points\n{logs()}'
     else:
         # The controller's goals, one per move and rollout, each tracked by the emulated controller.
         assert processes.log(bridge).count('tracking') - tracked >= 4, logs()

@@ -6,7 +6,7 @@ Free drive with the virtual teacher while the recorder writes MCAP, the file fit
 
 import numpy as np
 from nav_msgs.msg import Path
-from ros_harness import wait_until
+from ros_harness import resting_spin, wait_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -20,7 +20,7 @@ ARMS = ('left', 'right')
 # Every node on the bridge's sim time, as in the sim profile: the demonstration does not depend on
 # how busy the machine is (tests/sim/test_teacher.py).
 def test_teach_record_fit_replay(ros_node, cell_client, processes, tmp_path):
-    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    spin = resting_spin(ros_node.executor_for_test)
     latest = {}
     for arm in ARMS:
         ros_node.create_subscription(

@@ -434,7 +434,9 @@ def test_controller_action(driver_cell, arm, kind, offsets):
     status, result = done.result().status, done.result().result
     if kind == 'valid':
         assert status == GoalStatus.STATUS_SUCCEEDED and result.error_code == 0, result.error_string
-        assert np.max(np.abs(cell.positions[arm] - goal_q)) < 0.02
+        # The test's view of the arm comes a moment after the controller's end: waited for, bounded.
+        off = lambda: float(np.max(np.abs(cell.positions[arm] - goal_q)))  # noqa: E731
+        assert cell.wait_until(lambda: off() < 0.02, ANSWER_BOUND), f'{off():.4f} rad from the goal'
     elif kind == 'cancel':
         assert status in (GoalStatus.STATUS_CANCELED, GoalStatus.STATUS_SUCCEEDED), status  # a short move may end first
     else:

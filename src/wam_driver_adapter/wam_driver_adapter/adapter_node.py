@@ -34,7 +34,6 @@ from functools import partial
 import numpy as np
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
-from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -51,6 +50,7 @@ from wam_cell_description.collision import DEFAULT_CLEARANCE, first_contact
 from wam_cell_description.kinematics import ARMS, HOME_IN_LIMITS, JOINT_NAMES, VELOCITY_LIMITS
 from wam_cell_description.motion import min_jerk_duration, sampled_min_jerk_move
 from wam_cell_description.request_limits import RequestRefused
+from wam_cell_description.ros.actions import OrderedActionClient
 from wam_cell_description.ros.conversions import (
     interface_class,
     renamed_joint_state,
@@ -79,6 +79,9 @@ DRIVER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 MOVE_DT = 0.01  # s between the points of a ros2_control joint move
 COLLISION_DT = 0.02  # s between the samples of a motion checked against the collision model
 STREAM_GAP = 0.05  # s beyond a WAM driver's command timeout before its joint move or home is called
+# A ros2_control joint move starts where the arm stands: still to STANDING_TOLERANCE rad over
+# STANDING_TIME s (steady clock), waited for at most STANDING_TIMEOUT s after its motion was stopped.
+STANDING_TOLERANCE, STANDING_TIME, STANDING_TIMEOUT = 2e-3, 0.1, 3.0
 
 
 def _guarded(callback):
@@ -280,7 +283,7 @@ class DriverAdapterNode(Node):
             if self.spec.trajectory_action is not None:
                 action, action_type = self.spec.trajectory_action
                 self.action_type = interface_class(action_type)
-                self.action_clients[arm] = ActionClient(
+                self.action_clients[arm] = OrderedActionClient(
                     self, self.action_type, action.format(arm=arm), callback_group=ReentrantCallbackGroup()
                 )
             else:
@@ -533,6 +536,24 @@ class DriverAdapterNode(Node):
         while self._now() < end and time.monotonic() < deadline and self.context.ok():
             time.sleep(0.01)
 
+    def _standing_pose(self, arm: str) -> np.ndarray:
+        """The arm's measured pose once it stands, or after STANDING_TIMEOUT the latest one.
+
+        A canceled goal leaves the arm braking, and the controller refuses a trajectory whose first
+        point is not where the arm is when the goal arrives (docs/design.md §11).
+        """
+        window: list[tuple[float, np.ndarray]] = []
+        deadline = time.monotonic() + STANDING_TIMEOUT
+        while True:
+            now = time.monotonic()
+            with self.arms[arm].lock:
+                window.append((now, self.arms[arm].measured))
+            window = [(t, q) for t, q in window if t >= now - STANDING_TIME]
+            still = np.all(np.ptp(np.array([q for _, q in window]), axis=0) < STANDING_TOLERANCE)
+            if (still and now - window[0][0] >= 0.9 * STANDING_TIME) or now > deadline or not self.context.ok():
+                return window[-1][1]
+            time.sleep(0.01)
+
     def _move(self, arm: str, target: np.ndarray, what: str) -> tuple[bool, str]:
         """Move an arm to joint positions through the driver's joint move (ros2_control: a slow trajectory)."""
         with self.arms[arm].lock:
@@ -552,6 +573,7 @@ class DriverAdapterNode(Node):
                 self._check_driver_listens(arm)
             except RequestRefused as exc:
                 return False, f'{what} refused: {exc}'
+            start = self._standing_pose(arm)
             duration = min_jerk_duration(start, target, self.move_speed)
             q, qd = sampled_min_jerk_move(start, target, duration, MOVE_DT)
             self._forward(arm, np.linspace(0.0, duration, len(q)), q, qd)
