@@ -3,8 +3,8 @@
     trajectory_commander.py <arm> <joint> <offset rad> <duration s>
 
 It waits for the arm's joint_states, the adapter's subscription and a line on stdin, publishes a min-jerk move of
-one joint from the measured pose with the cell's command QoS (its liveliness lease) until the arm
-moves, prints "sent" and spins until it is stopped.
+one joint from the measured pose with the cell's command QoS (its liveliness lease) until the adapter
+reports the arm moving (move_is_done false), prints "sent" and spins until it is stopped.
 """
 
 import sys
@@ -14,9 +14,10 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory
 
-from wam_cell_description.driver_interface import JOINT_STATES, JOINT_TRAJECTORY, topic
+from wam_cell_description.driver_interface import JOINT_STATES, JOINT_TRAJECTORY, MOVE_IS_DONE, topic
 from wam_cell_description.kinematics import JOINT_NAMES
 from wam_cell_description.motion import sampled_min_jerk_move
 from wam_cell_description.ros.conversions import sampled_trajectory_msg
@@ -29,6 +30,8 @@ def main() -> int:
     node = rclpy.create_node('trajectory_commander')
     latest = []
     node.create_subscription(JointState, topic(arm, JOINT_STATES), lambda m: latest.append(np.array(m.position)), 10)
+    moving = []
+    node.create_subscription(Bool, topic(arm, MOVE_IS_DONE), lambda m: moving.append(not m.data), 10)
     publisher = node.create_publisher(JointTrajectory, topic(arm, JOINT_TRAJECTORY), command_qos())
     try:
         deadline = time.monotonic() + 30.0
@@ -47,12 +50,14 @@ def main() -> int:
         q, qd = sampled_min_jerk_move(start, goal, duration, 0.01)
         # The adapter may match this writer a moment after this writer has matched it: a command sent
         # in between is lost, so send again (the arm has not moved: still a valid start) until it moves.
+        # (A slow move barely moves the arm in its first second: the adapter's status tells it took it.)
         for _ in range(10):
+            moving.clear()
             publisher.publish(sampled_trajectory_msg(JOINT_NAMES, duration / (len(q) - 1), q, qd))
             deadline = time.monotonic() + 1.0
-            while np.max(np.abs(latest[-1] - start)) < 2e-3 and time.monotonic() < deadline:
+            while not any(moving) and time.monotonic() < deadline:
                 rclpy.spin_once(node, timeout_sec=0.05)
-            if np.max(np.abs(latest[-1] - start)) >= 2e-3:
+            if any(moving):
                 break
         print('sent', flush=True)
         rclpy.spin(node)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from wam_cell_description.trajectory_validation import ValidTrajectory
-from wam_driver_adapter.streaming import SetPointStream, state_is_fresh
+from wam_driver_adapter.streaming import SetPointStream, reception_gap, state_is_fresh
 from wam_sim_bridge.core.controller import ArmController
 
 Q0 = np.zeros(7)
@@ -35,6 +35,14 @@ def test_a_plan_starting_later_starts_from_the_measured_pose_and_the_end_is_held
 def test_state_freshness():
     assert not state_is_fresh(None, 10.0, 0.5)
     assert state_is_fresh(9.6, 10.0, 0.5) and not state_is_fresh(9.4, 10.0, 0.5)
+
+
+def test_reception_gap_between_two_states():
+    assert reception_gap(10_000_000_000, 11_500_000_000) == 1.5  # a silence of 1.5 s, however late it is seen
+    assert reception_gap(10_000_000_000, 10_002_000_000) == 0.002
+    # The first state, a middleware without reception stamps, or a clock stepped back: no gap.
+    assert reception_gap(0, 10_000_000_000) == 0.0 and reception_gap(10_000_000_000, 0) == 0.0
+    assert reception_gap(10_000_000_000, 9_000_000_000) == 0.0
 
 
 def _controller() -> ArmController:

@@ -4,6 +4,7 @@ Serves, per arm in ``/<arm>/wam``, what the sim bridge serves natively, so the l
 recorder, replay and the virtual teacher run unchanged on real arms:
   joint_states      sensor_msgs/JointState  the driver's, renamed wam_j1..wam_j7 (its stamps kept)
   pose              geometry_msgs/PoseStamped  the driver's flange pose, where it publishes one
+                    (relayed only while the topic has a reader)
   move_is_done      std_msgs/Bool  false while a trajectory is streamed or forwarded (status_rate)
   joint_trajectory  trajectory_msgs/JointTrajectory  validated (docs/design.md §11), then streamed as
                     the driver's real-time set-points at stream_rate (the WAM drivers) or sent as a
@@ -17,7 +18,8 @@ recorder, replay and the virtual teacher run unchanged on real arms:
                     controller switched off for free drive).
 The 500 Hz traffic (the relayed states, the set-point stream) runs on the ``driver_adapter_streams``
 node, on a single-threaded executor of its own (wam_cell_description.ros.node_main.streams_node).
-Streaming also stops when the driver's joint_states are silent for state_timeout (steady clock):
+Streaming also stops when the driver's joint_states are silent for state_timeout (steady clock; or,
+for a relay that ran behind, when two states' reception stamps are further apart than that):
 the WAM drivers then hold after their own command timeout; a ros2_control controller's goal is
 canceled (it holds). Rejections go to ``/driver_adapter/rejections`` as well as the log.
 """
@@ -48,6 +50,7 @@ from trajectory_msgs.msg import JointTrajectory
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.collision import DEFAULT_CLEARANCE, first_contact
 from wam_cell_description.kinematics import ARMS, HOME_IN_LIMITS, JOINT_NAMES, VELOCITY_LIMITS
+from wam_cell_description.log_limits import RateLimitedLog
 from wam_cell_description.motion import min_jerk_duration, sampled_min_jerk_move
 from wam_cell_description.request_limits import RequestRefused
 from wam_cell_description.ros.actions import OrderedActionClient
@@ -67,7 +70,7 @@ from wam_cell_description.trajectory_validation import (
 )
 from wam_learning_msgs.srv import MoveToJoints
 
-from .streaming import SetPointStream, state_is_fresh
+from .streaming import SetPointStream, reception_gap, state_is_fresh
 
 REJECTION_QOS = QoSProfile(
     depth=50,
@@ -82,6 +85,7 @@ STREAM_GAP = 0.05  # s beyond a WAM driver's command timeout before its joint mo
 # A ros2_control joint move starts where the arm stands: still to STANDING_TOLERANCE rad over
 # STANDING_TIME s (steady clock), waited for at most STANDING_TIMEOUT s after its motion was stopped.
 STANDING_TOLERANCE, STANDING_TIME, STANDING_TIMEOUT = 2e-3, 0.1, 3.0
+POSE_RELAY_CHECK = 0.1  # s between the checks for readers of the relayed poses
 
 
 def _guarded(callback):
@@ -105,6 +109,7 @@ class _Arm:
     lock: threading.Lock = field(default_factory=threading.Lock)
     measured: np.ndarray | None = None
     last_state: float | None = None  # steady clock
+    last_received: int = 0  # the middleware's reception stamp (ns, system clock) of the latest state
     stream: SetPointStream | None = None
     started: float = 0.0  # node clock (s) of the stream's start
     last_set_point: float | None = None  # node clock (s) of the latest set-point sent
@@ -197,6 +202,8 @@ class DriverAdapterNode(Node):
         self.arms = {arm: _Arm(arm, self.spec.arm_joint_names(arm)) for arm in arm_names}
         self._drivers_group = ReentrantCallbackGroup()
         self.pub_reject = self.create_publisher(String, '/driver_adapter/rejections', REJECTION_QOS)
+        # Per arm, a flood of commands logs a few lines a second; every rejection is on the topic.
+        self._limited_log = RateLimitedLog()
         self.streams = streams_node(self)
         self._serve_states()
         self._serve_commands(lease)
@@ -240,18 +247,38 @@ class DriverAdapterNode(Node):
             by_topic.setdefault(self._resolve(arm, self.spec.joint_states), []).append(arm)
         for topic, arms in by_topic.items():
             self.streams.create_subscription(
-                JointState, topic, lambda m, arms=arms: self._on_driver_state(arms, m), state_qos
+                JointState, topic, lambda m, info, arms=arms: self._on_driver_state(arms, m, info), state_qos
             )
         if self.spec.pose is not None:
-            for arm in self.arms:
-                publisher = self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos)
-                # Relayed as it came (serialized): nothing in a pose is renamed.
-                self.streams.create_subscription(
-                    PoseStamped, self._resolve(arm, self.spec.pose), publisher.publish, state_qos, raw=True
-                )
+            # Lazy, as topic_tools' relay can be: the driver's 500 Hz poses are taken only while someone
+            # reads the cell's (a recording); every one taken costs the relay as much as a state.
+            self._pose_relays = {
+                arm: [self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos), None]
+                for arm in self.arms
+            }
+            self._pose_qos = state_qos
+            self.streams.create_timer(
+                POSE_RELAY_CHECK, self._update_pose_relays, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
 
     @_guarded
-    def _on_driver_state(self, arms: list[str], msg: JointState) -> None:
+    def _update_pose_relays(self) -> None:
+        """Relay an arm's poses while its cell topic has a reader (on the streams node's own thread)."""
+        for arm, relay in self._pose_relays.items():
+            publisher, subscription = relay
+            wanted = publisher.get_subscription_count() > 0
+            if wanted and subscription is None:
+                # Relayed as it came (serialized): nothing in a pose is renamed.
+                relay[1] = self.streams.create_subscription(
+                    PoseStamped, self._resolve(arm, self.spec.pose), publisher.publish, self._pose_qos, raw=True
+                )
+            elif not wanted and subscription is not None:
+                self.streams.destroy_subscription(subscription)
+                relay[1] = None
+
+    @_guarded
+    def _on_driver_state(self, arms: list[str], msg: JointState, info: dict) -> None:
+        received = int(info.get('received_timestamp', 0))
         for name in arms:
             arm = self.arms[name]
             try:
@@ -261,7 +288,12 @@ class DriverAdapterNode(Node):
             with arm.lock:
                 arm.measured = np.asarray(relayed.position, float)
                 arm.last_state = time.monotonic()
+                gap = reception_gap(arm.last_received, received)
+                arm.last_received = received
             self.pub_states[name].publish(relayed)
+            if gap > self.state_timeout:
+                # A silence the watchdog could not see: this relay was behind it (docs/design.md §9.4).
+                self._stop(name, f'joint_states silent for {gap:.2f} s (more than {self.state_timeout:g} s)')
 
     # --- commands --------------------------------------------------------------------------
 
@@ -295,7 +327,8 @@ class DriverAdapterNode(Node):
         }
 
     def _reject(self, arm: str, reason: str) -> None:
-        self.get_logger().error(f'{arm}: trajectory rejected: {reason}')
+        if (line := self._limited_log(arm, f'{arm}: trajectory rejected: {reason}')) is not None:
+            self.get_logger().error(line)
         self.pub_reject.publish(String(data=f'{arm}: {reason}'))
         self._stop(arm, 'a command was rejected')
 
@@ -328,7 +361,9 @@ class DriverAdapterNode(Node):
                 arm.started = self._now()
             # The WAM drivers take the first command after a pause only as the start of streaming.
             self._publish_set_point(name, measured)
-        self.get_logger().info(f'{name}: {len(traj.times)} points over {traj.times[-1]:.3g} s to {self.spec.name}')
+        accepted = f'{name}: {len(traj.times)} points over {traj.times[-1]:.3g} s to {self.spec.name}'
+        if (line := self._limited_log(name, accepted)) is not None:
+            self.get_logger().info(line)
 
     def _check_clear(self, name: str, times: np.ndarray, positions: np.ndarray) -> None:
         """RequestRefused when the arm's motion comes within the clearance of the table or the standing other arm.

@@ -51,3 +51,15 @@ class SetPointStream:
 def state_is_fresh(last_state: float | None, now: float, state_timeout: float) -> bool:
     """The driver's joint_states arrived within ``state_timeout`` (steady-clock seconds)."""
     return last_state is not None and now - last_state <= state_timeout
+
+
+def reception_gap(previous_ns: int, received_ns: int) -> float:
+    """Seconds between the middleware's receptions of two successive states (0 when either is unknown).
+
+    A relay that runs behind a backlog takes the states after a silence as promptly as those before
+    it, so the time of its callbacks cannot show the silence; the reception stamps (system clock,
+    set as each state arrives) still do.
+    """
+    if previous_ns <= 0 or received_ns <= 0:
+        return 0.0
+    return max(0.0, (received_ns - previous_ns) * 1e-9)

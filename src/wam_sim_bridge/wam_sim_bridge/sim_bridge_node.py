@@ -54,6 +54,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description import kinematics as kin
+from wam_cell_description.log_limits import RateLimitedLog
 from wam_cell_description.motion import min_jerk_move
 from wam_cell_description.request_limits import RequestRefused
 from wam_cell_description.ros.conversions import path_arrays, trajectory_fields
@@ -290,6 +291,8 @@ class SimBridgeNode(Node):
                 callback_group=cbg,
             )
         self.pub_reject = self.create_publisher(String, '/sim_bridge/rejections', REJECTION_QOS)
+        # Per arm, a flood of commands logs a few lines a second; every rejection is on the topic.
+        self._limited_log = RateLimitedLog()
         # An arm a rollout does not command holds the live arm's pose.
         self._rollout_service = RolloutService(
             self,
@@ -357,7 +360,8 @@ class SimBridgeNode(Node):
     def _reject(self, b: int, reason: str, hold: bool = True) -> None:
         """Log and publish a rejected command; the arm holds unless ``hold`` is false (it is not this driver's)."""
         arm = self.arm_names[b]
-        self.get_logger().error(f'{arm}: trajectory rejected: {reason}')
+        if (line := self._limited_log(arm, f'{arm}: trajectory rejected: {reason}')) is not None:
+            self.get_logger().error(line)
         self.pub_reject.publish(String(data=f'{arm}: {reason}'))
         if hold:
             self._loop.send('hold', b)
@@ -371,7 +375,11 @@ class SimBridgeNode(Node):
             names, times, pos, vel, acc, q_now, expected_names=expected_names, start_tolerance=self.start_tolerance
         )
         self._track(b, traj, q_now)
-        self.get_logger().info(f'{self.arm_names[b]}: tracking {len(times)} points over {traj.times[-1]:.3g} s')
+        arm = self.arm_names[b]
+        if (
+            line := self._limited_log(arm, f'{arm}: tracking {len(times)} points over {traj.times[-1]:.3g} s')
+        ) is not None:
+            self.get_logger().info(line)
         return traj
 
     def _on_trajectory(self, b: int, msg: JointTrajectory, expected_names=tuple(kin.JOINT_NAMES)) -> None:
