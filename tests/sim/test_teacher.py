@@ -15,7 +15,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from nav_msgs.msg import Path  # noqa: E402
 from rclpy.time import Time  # noqa: E402
-from ros_harness import wait_until  # noqa: E402
+from ros_harness import resting_spin, wait_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from wam_cell_description import kinematics as kin  # noqa: E402
@@ -31,7 +31,7 @@ TEACHER_ARGS = ('-p', f'duration:={DURATION}', '-p', f'settle_time:={SETTLE}', '
 
 def _record(ros_node, cell_client, processes, folder, label: str) -> tuple[float, dict]:
     """One demonstration: (path start in sim time, arm -> recording file of it)."""
-    spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.05)  # noqa: E731
+    spin = resting_spin(ros_node.executor_for_test)
     bridge = processes.start('wam_sim_bridge', 'sim_bridge')
     recorder = processes.start(
         'wam_dmp_node', 'recorder', ros_args=('-p', f'output_dir:={folder}', '-p', 'use_sim_time:=true')

@@ -60,9 +60,10 @@ from wam_cell_description.ros.conversions import (
     trajectory_fields,
     trajectory_msg,
 )
-from wam_cell_description.ros.node_main import run_node, streams_node
+from wam_cell_description.ros.node_main import run_node, streams_node, take_waiting
 from wam_cell_description.ros.parameters import COMMAND_LIMITS, RequestLimits, checked_command, declare, declare_cell
 from wam_cell_description.ros.qos import command_qos
+from wam_cell_description.ros.qos import state_qos as cell_state_qos
 from wam_cell_description.trajectory_validation import (
     TrajectoryRejected,
     checked_joint_positions,
@@ -86,6 +87,7 @@ STREAM_GAP = 0.05  # s beyond a WAM driver's command timeout before its joint mo
 # STANDING_TIME s (steady clock), waited for at most STANDING_TIMEOUT s after its motion was stopped.
 STANDING_TOLERANCE, STANDING_TIME, STANDING_TIMEOUT = 2e-3, 0.1, 3.0
 POSE_RELAY_CHECK = 0.1  # s between the checks for readers of the relayed poses
+RELAY_TAKE_LIMIT = 100  # states relayed per callback at most, so the stream's ticks are not held up
 
 
 def _guarded(callback):
@@ -234,10 +236,8 @@ class DriverAdapterNode(Node):
     # --- states ----------------------------------------------------------------------------
 
     def _serve_states(self) -> None:
-        # Two seconds of states queue on each side: a relay held up that long loses none.
-        state_qos = QoSProfile(
-            depth=int(2.0 * self.spec.rate_hz), reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
-        )
+        # STATE_HISTORY seconds of states queue on each side: a relay held up that long loses none.
+        state_qos = cell_state_qos(self.spec.rate_hz)
         self.pub_states = {
             arm: self.streams.create_publisher(JointState, driver.topic(arm, driver.JOINT_STATES), state_qos)
             for arm in self.arms
@@ -246,9 +246,14 @@ class DriverAdapterNode(Node):
         for arm in self.arms:
             by_topic.setdefault(self._resolve(arm, self.spec.joint_states), []).append(arm)
         for topic, arms in by_topic.items():
-            self.streams.create_subscription(
-                JointState, topic, lambda m, info, arms=arms: self._on_driver_state(arms, m, info), state_qos
-            )
+            relay = partial(self._on_driver_state, arms)
+            subscription = []
+
+            def relay_waiting(msg, info, relay=relay, subscription=subscription) -> None:
+                relay(msg, info)
+                take_waiting(subscription[0], relay, RELAY_TAKE_LIMIT)
+
+            subscription.append(self.streams.create_subscription(JointState, topic, relay_waiting, state_qos))
         if self.spec.pose is not None:
             # Lazy, as topic_tools' relay can be: the driver's 500 Hz poses are taken only while someone
             # reads the cell's (a recording); every one taken costs the relay as much as a state.

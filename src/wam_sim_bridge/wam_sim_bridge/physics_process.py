@@ -41,6 +41,7 @@ from std_msgs.msg import Bool
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.ros.conversions import fill_joint_state, fill_pose, stamp_msg
+from wam_cell_description.ros.qos import state_qos as cell_state_qos
 
 from .core.controller import ArmController
 from .core.world import CellWorld
@@ -234,13 +235,11 @@ class _Loop:
             start_parameter_services=False,
             enable_rosout=True,
         )
-        # A reliable writer can only repair what its history still holds: 2 s of ticks lets a reader
-        # that was descheduled for a while (the recorder while rollout batches run on two slow cores)
-        # catch up without a gap. The cost is latency under load: repairing a long backlog holds
-        # the writer while the loop publishes (docs/design.md §12 has the figures).
-        state_qos = QoSProfile(
-            depth=int(round(2.0 / self.dt)), reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
-        )
+        # A reliable writer can only repair what its history still holds (ros.qos.STATE_HISTORY): a
+        # reader that was descheduled for a while (the recorder while rollout batches run on two slow
+        # cores) catches up without a gap. The cost is latency under load: repairing a long backlog
+        # holds the writer while the loop publishes (docs/design.md §12 has the figures).
+        state_qos = cell_state_qos(1.0 / self.dt)
         latest_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
         self._make_messages(state_qos, latest_qos)
         self.scheduling = _set_realtime(config.realtime_priority)

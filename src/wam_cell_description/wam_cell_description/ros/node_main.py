@@ -14,6 +14,7 @@ import threading
 from typing import Callable, Optional
 
 import rclpy
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -41,6 +42,27 @@ def streams_node(owner: Node) -> Node:
     )
     owner.__dict__.setdefault('streams_nodes', []).append(streams)
     return streams
+
+
+def take_waiting(subscription, handle: Callable[..., None], limit: int) -> int:
+    """Hand the messages already waiting on ``subscription`` to ``handle`` in order, at most ``limit``.
+
+    ``handle`` gets what the subscription's callback gets: the message and, for a callback that asks
+    for it, its info. One executor cycle per message costs a node several times the message's own
+    work, so a streams callback that also takes the backlog lets a node that fell behind catch up
+    instead of falling further behind. Returns how many it took.
+    """
+    with_info = subscription._callback_type is subscription.CallbackType.WithMessageInfo
+    for count in range(limit):
+        try:
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        except InvalidHandle:  # destroyed meanwhile by another thread (its owner closed it)
+            return count
+        if taken is None:
+            return count
+        handle(*(taken if with_info else taken[:1]))
+    return limit
 
 
 def _spin_in_thread(executor: Executor, stop: threading.Event) -> threading.Thread:

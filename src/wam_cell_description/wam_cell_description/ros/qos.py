@@ -1,4 +1,4 @@
-"""QoS of the cell's command topics (docs/design.md §9.4)."""
+"""QoS of the cell's command topics (docs/design.md §9.4) and of its 500 Hz state topics."""
 
 from __future__ import annotations
 
@@ -12,6 +12,21 @@ from rclpy.qos import HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPo
 # spare: with 0.5 s and with 2 s, a live learner under two CPU hogs missed it and its rollouts were
 # stopped mid-motion. A dead commander's motion stops within 6 s.
 COMMAND_LEASE = 6.0
+
+# Seconds of history a reliable writer and reader of a 500 Hz state topic keep. A sample the
+# transport drops is repaired only after the writer's next heartbeat, 3 s apart in rmw_fastrtps: a
+# history shorter than that has already let the sample go, and the reader sees a gap (2 s lost up to
+# 100 ticks at a time of demonstrations recorded on a busy machine).
+STATE_HISTORY = 4.0
+
+
+def state_qos(rate_hz: float) -> QoSProfile:
+    """Reliable, keep-last STATE_HISTORY seconds of a topic published at ``rate_hz``."""
+    return QoSProfile(
+        depth=int(round(STATE_HISTORY * rate_hz)),
+        reliability=ReliabilityPolicy.RELIABLE,
+        history=HistoryPolicy.KEEP_LAST,
+    )
 
 
 def command_qos(lease: float = COMMAND_LEASE) -> QoSProfile:

@@ -34,7 +34,7 @@ from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS
 from wam_cell_description.request_limits import OneAtATime, new_file, short_string
 from wam_cell_description.ros.conversions import TfEncoder, joint_state_sample
-from wam_cell_description.ros.node_main import run_node
+from wam_cell_description.ros.node_main import run_node, take_waiting
 from wam_cell_description.ros.parameters import RequestLimits, declare, declare_cell, declare_string_list
 from wam_dmp_node.core.files.mcap_recovery import abandoned_recordings, recover_recording
 from wam_dmp_node.core.files.mcap_types import canonical_type_name
@@ -110,7 +110,7 @@ class RecorderNode(Node):
             p('type_wait_timeout', 5.0, 'seconds to wait for each topic to have a publisher', low=0.0, high=600.0)
         )
         self.queue_depth = int(
-            p('queue_depth', 1000, 'subscription history depth (does not affect QoS matching)', low=1, high=100_000)
+            p('queue_depth', 2500, 'subscription history depth (does not affect QoS matching)', low=1, high=100_000)
         )
         self.flush_period = float(
             p('flush_period', 0.5, 'close the chunk and flush the file at least this often (s)', low=0.01, high=1.0)
@@ -383,13 +383,7 @@ class RecorderNode(Node):
 
         def drain() -> None:
             """Write the messages waiting on the subscription (at most DRAIN_LIMIT)."""
-            sub = subscription[0]
-            for _ in range(DRAIN_LIMIT):
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
-                write(*taken)
+            take_waiting(subscription[0], write, DRAIN_LIMIT)
 
         def on_message(data: bytes, info: Dict[str, Any]) -> None:
             try:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -32,6 +33,7 @@ from wam_cell_description.ros.conversions import (
     trajectory_arrays,
     trajectory_duration,
 )
+from wam_cell_description.ros.node_main import take_waiting
 from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
 from wam_dmp_node.core.learning.dmp import Rollouts
@@ -42,6 +44,7 @@ from wam_learning_msgs.srv import ExecuteRollouts, MoveToJoints
 Trajectories = Mapping[str, Rollouts]
 DISCOVERY_TIMEOUT = 10.0  # s, for a new subscription to match the driver's publisher
 ARRIVAL_TIMEOUT = 3.0  # s after a move to the start pose has ended, for the arm to get there
+STATE_TAKE_LIMIT = 100  # states taken per callback at most (the streams node's other callbacks wait meanwhile)
 
 
 class CollisionScreen:
@@ -405,12 +408,17 @@ class RobotBackend:
         state_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         # On the streams node (its own single-threaded executor): the node's multi-threaded one would
         # take 500 Hz states too slowly to record them (wam_cell_description.ros.node_main).
-        self._subscriptions = [
-            streams.create_subscription(
-                JointState, names['joint_states'], lambda msg, arm=arm: self._on_state(arm, msg), state_qos
+        self._subscriptions = []
+        for arm, names in topics.items():
+            on_state = partial(self._on_state, arm)
+
+            def take_all(msg, on_state=on_state, index=len(self._subscriptions)) -> None:
+                on_state(msg)
+                take_waiting(self._subscriptions[index], on_state, STATE_TAKE_LIMIT)
+
+            self._subscriptions.append(
+                streams.create_subscription(JointState, names['joint_states'], take_all, state_qos)
             )
-            for arm, names in topics.items()
-        ]
         self._publishers = {
             arm: node.create_publisher(JointTrajectory, names['joint_trajectory'], command_qos())
             for arm, names in topics.items()
