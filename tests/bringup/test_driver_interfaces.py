@@ -267,7 +267,7 @@ def _spin_for(seconds: float, spin) -> None:
     wait_until(lambda: False, seconds, spin)
 
 
-def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs) -> None:
+def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs, note: str = '') -> None:
     """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal.
 
     Judged on the relayed states' stamps (sim time): on a loaded machine they reach the test late, so
@@ -286,7 +286,7 @@ def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopp
     progress = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
     assert moved < 2e-3 and progress < 0.6, (
         f'moved {moved} rad in 0.6 s, {progress:.0%} of the way; the relay {lag:.3f} s behind the driver at the '
-        f'stop (sim {seen:.3f} s), the last set-point seen at sim {arms.last_command:.3f} s\n{logs()}'
+        f'stop (sim {seen:.3f} s), the last set-point seen at sim {arms.last_command:.3f} s{note}\n{logs()}'
     )
 
 
@@ -340,9 +340,10 @@ def _safety_stops(ros_node, processes, bridge, cell, commander, arms, spin, logs
     assert len(physics) == 1, children
     start, goal = move()
     stopped = stopped_by('joint_states silent')
+    at_stop = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
     os.kill(physics[0], signal.SIGSTOP)
     try:
         _spin_for(1.5, spin)
     finally:
         os.kill(physics[0], signal.SIGCONT)
-    _stopped_short(arms, spin, start, goal, stopped, logs)
+    _stopped_short(arms, spin, start, goal, stopped, logs, f'; {at_stop:.0%} of the way when the physics was stopped')
