@@ -255,7 +255,7 @@ class DriverAdapterNode(Node):
 
             subscription.append(self.streams.create_subscription(JointState, topic, relay_waiting, state_qos))
         if self.spec.pose is not None:
-            # Lazy, as topic_tools' relay can be: the driver's 500 Hz poses are taken only while someone
+            # A lazy relay: the driver's 500 Hz poses are taken only while someone
             # reads the cell's (a recording); every one taken costs the relay as much as a state.
             self._pose_relays = {
                 arm: [self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos), None]
