@@ -13,11 +13,11 @@ from rclpy.qos import HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPo
 # stopped mid-motion. A dead commander's motion stops within 6 s.
 COMMAND_LEASE = 6.0
 
-# Seconds of history a reliable writer and reader of a 500 Hz state topic keep. A sample the
-# transport drops is repaired only after the writer's next heartbeat, 3 s apart in rmw_fastrtps: a
-# history shorter than that has already let the sample go, and the reader sees a gap (2 s lost up to
-# 100 ticks at a time of demonstrations recorded on a busy machine).
-STATE_HISTORY = 4.0
+# Seconds of history a reliable writer and reader of a 500 Hz state topic keep: a reader held up
+# that long catches up without a gap. Longer is not better for the writer: repairing a long backlog
+# holds it while the physics loop publishes (4 s was tried; the loop then stalled for half a second
+# in a quiet run, and the driver adapter took that for a silent driver).
+STATE_HISTORY = 2.0
 
 
 def state_qos(rate_hz: float) -> QoSProfile:
