@@ -4,7 +4,6 @@ Serves, per arm in ``/<arm>/wam``, what the sim bridge serves natively, so the l
 recorder, replay and the virtual teacher run unchanged on real arms:
   joint_states      sensor_msgs/JointState  the driver's, renamed wam_j1..wam_j7 (its stamps kept)
   pose              geometry_msgs/PoseStamped  the driver's flange pose, where it publishes one
-                    (relayed only while the topic has a reader)
   move_is_done      std_msgs/Bool  false while a trajectory is streamed or forwarded (status_rate)
   joint_trajectory  trajectory_msgs/JointTrajectory  validated (docs/design.md §11), then streamed as
                     the driver's real-time set-points at stream_rate (the WAM drivers) or sent as a
@@ -86,7 +85,6 @@ STREAM_GAP = 0.05  # s beyond a WAM driver's command timeout before its joint mo
 # A ros2_control joint move starts where the arm stands: still to STANDING_TOLERANCE rad over
 # STANDING_TIME s (steady clock), waited for at most STANDING_TIMEOUT s after its motion was stopped.
 STANDING_TOLERANCE, STANDING_TIME, STANDING_TIMEOUT = 2e-3, 0.1, 3.0
-POSE_RELAY_CHECK = 0.1  # s between the checks for readers of the relayed poses
 RELAY_TAKE_LIMIT = 100  # states relayed per callback at most, so the stream's ticks are not held up
 
 
@@ -255,31 +253,12 @@ class DriverAdapterNode(Node):
 
             subscription.append(self.streams.create_subscription(JointState, topic, relay_waiting, state_qos))
         if self.spec.pose is not None:
-            # A lazy relay: the driver's 500 Hz poses are taken only while someone
-            # reads the cell's (a recording); every one taken costs the relay as much as a state.
-            self._pose_relays = {
-                arm: [self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos), None]
-                for arm in self.arms
-            }
-            self._pose_qos = state_qos
-            self.streams.create_timer(
-                POSE_RELAY_CHECK, self._update_pose_relays, clock=Clock(clock_type=ClockType.STEADY_TIME)
-            )
-
-    @_guarded
-    def _update_pose_relays(self) -> None:
-        """Relay an arm's poses while its cell topic has a reader (on the streams node's own thread)."""
-        for arm, relay in self._pose_relays.items():
-            publisher, subscription = relay
-            wanted = publisher.get_subscription_count() > 0
-            if wanted and subscription is None:
+            for arm in self.arms:
+                publisher = self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos)
                 # Relayed as it came (serialized): nothing in a pose is renamed.
-                relay[1] = self.streams.create_subscription(
-                    PoseStamped, self._resolve(arm, self.spec.pose), publisher.publish, self._pose_qos, raw=True
+                self.streams.create_subscription(
+                    PoseStamped, self._resolve(arm, self.spec.pose), publisher.publish, state_qos, raw=True
                 )
-            elif not wanted and subscription is not None:
-                self.streams.destroy_subscription(subscription)
-                relay[1] = None
 
     @_guarded
     def _on_driver_state(self, arms: list[str], msg: JointState, info: dict) -> None:
