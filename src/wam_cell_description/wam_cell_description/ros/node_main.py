@@ -71,7 +71,12 @@ def _spin_in_thread(executor: Executor, stop: threading.Event) -> threading.Thre
     def spin() -> None:
         try:
             while executor.context.ok() and not stop.is_set():
-                executor.spin_once(timeout_sec=0.1)
+                try:
+                    executor.spin_once(timeout_sec=0.1)
+                except InvalidHandle:
+                    # An entity destroyed by another thread (a backend closing its subscriptions)
+                    # while this wait was being built: the next wait is built without it.
+                    continue
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except Exception:
