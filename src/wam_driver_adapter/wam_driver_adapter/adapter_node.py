@@ -255,9 +255,18 @@ class DriverAdapterNode(Node):
         if self.spec.pose is not None:
             for arm in self.arms:
                 publisher = self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos)
-                # Relayed as it came (serialized): nothing in a pose is renamed.
-                self.streams.create_subscription(
-                    PoseStamped, self._resolve(arm, self.spec.pose), publisher.publish, state_qos, raw=True
+                poses = []
+
+                def relay_poses(data, publish=publisher.publish, poses=poses) -> None:
+                    # Relayed as they came (serialized): nothing in a pose is renamed. The backlog too, as
+                    # the states' callbacks take theirs: one pose a cycle would fall behind them.
+                    publish(data)
+                    take_waiting(poses[0], publish, RELAY_TAKE_LIMIT)
+
+                poses.append(
+                    self.streams.create_subscription(
+                        PoseStamped, self._resolve(arm, self.spec.pose), relay_poses, state_qos, raw=True
+                    )
                 )
 
     @_guarded
