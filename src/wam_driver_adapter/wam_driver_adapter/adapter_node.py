@@ -59,7 +59,7 @@ from wam_cell_description.ros.conversions import (
     trajectory_fields,
     trajectory_msg,
 )
-from wam_cell_description.ros.node_main import run_node, streams_node, take_waiting
+from wam_cell_description.ros.node_main import draining_subscription, run_node, streams_node
 from wam_cell_description.ros.parameters import COMMAND_LIMITS, RequestLimits, checked_command, declare, declare_cell
 from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.ros.qos import state_qos as cell_state_qos
@@ -245,28 +245,20 @@ class DriverAdapterNode(Node):
             by_topic.setdefault(self._resolve(arm, self.spec.joint_states), []).append(arm)
         for topic, arms in by_topic.items():
             relay = partial(self._on_driver_state, arms)
-            subscription = []
-
-            def relay_waiting(msg, info, relay=relay, subscription=subscription) -> None:
-                relay(msg, info)
-                take_waiting(subscription[0], relay, RELAY_TAKE_LIMIT)
-
-            subscription.append(self.streams.create_subscription(JointState, topic, relay_waiting, state_qos))
+            draining_subscription(self.streams, JointState, topic, relay, state_qos, RELAY_TAKE_LIMIT, info=True)
         if self.spec.pose is not None:
             for arm in self.arms:
                 publisher = self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos)
-                poses = []
-
-                def relay_poses(data, publish=publisher.publish, poses=poses) -> None:
-                    # Relayed as they came (serialized): nothing in a pose is renamed. The backlog too, as
-                    # the states' callbacks take theirs: one pose a cycle would fall behind them.
-                    publish(data)
-                    take_waiting(poses[0], publish, RELAY_TAKE_LIMIT)
-
-                poses.append(
-                    self.streams.create_subscription(
-                        PoseStamped, self._resolve(arm, self.spec.pose), relay_poses, state_qos, raw=True
-                    )
+                # Relayed as they came (serialized): nothing in a pose is renamed. The backlog too, as
+                # the states' callbacks take theirs: one pose a cycle would fall behind them.
+                draining_subscription(
+                    self.streams,
+                    PoseStamped,
+                    self._resolve(arm, self.spec.pose),
+                    publisher.publish,
+                    state_qos,
+                    RELAY_TAKE_LIMIT,
+                    raw=True,
                 )
 
     @_guarded

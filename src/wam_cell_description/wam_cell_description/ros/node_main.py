@@ -65,6 +65,37 @@ def take_waiting(subscription, handle: Callable[..., None], limit: int) -> int:
     return limit
 
 
+def draining_subscription(
+    node: Node,
+    msg_type,
+    topic: str,
+    handle: Callable[..., None],
+    qos,
+    limit: int,
+    *,
+    raw: bool = False,
+    info: bool = False,
+):
+    """A subscription whose callback hands each message to ``handle`` and then the backlog (:func:`take_waiting`).
+
+    With ``info``, ``handle`` also gets each message's info (rclpy passes it to a callback of two arguments).
+    """
+    created = []
+    if info:
+
+        def callback(msg, msg_info) -> None:
+            handle(msg, msg_info)
+            take_waiting(created[0], handle, limit)
+    else:
+
+        def callback(msg) -> None:
+            handle(msg)
+            take_waiting(created[0], handle, limit)
+
+    created.append(node.create_subscription(msg_type, topic, callback, qos, raw=raw))
+    return created[0]
+
+
 def _spin_in_thread(executor: Executor, stop: threading.Event) -> threading.Thread:
     """Spin ``executor`` in a daemon thread until ``stop`` is set or the context shuts down."""
 

@@ -33,7 +33,7 @@ from wam_cell_description.ros.conversions import (
     trajectory_arrays,
     trajectory_duration,
 )
-from wam_cell_description.ros.node_main import take_waiting
+from wam_cell_description.ros.node_main import draining_subscription
 from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.trajectory_validation import TrajectoryRejected, measured_start, validate_trajectory
 from wam_dmp_node.core.learning.dmp import Rollouts
@@ -408,17 +408,12 @@ class RobotBackend:
         state_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         # On the streams node (its own single-threaded executor): the node's multi-threaded one would
         # take 500 Hz states too slowly to record them (wam_cell_description.ros.node_main).
-        self._subscriptions = []
-        for arm, names in topics.items():
-            on_state = partial(self._on_state, arm)
-
-            def take_all(msg, on_state=on_state, index=len(self._subscriptions)) -> None:
-                on_state(msg)
-                take_waiting(self._subscriptions[index], on_state, STATE_TAKE_LIMIT)
-
-            self._subscriptions.append(
-                streams.create_subscription(JointState, names['joint_states'], take_all, state_qos)
+        self._subscriptions = [
+            draining_subscription(
+                streams, JointState, names['joint_states'], partial(self._on_state, arm), state_qos, STATE_TAKE_LIMIT
             )
+            for arm, names in topics.items()
+        ]
         self._publishers = {
             arm: node.create_publisher(JointTrajectory, names['joint_trajectory'], command_qos())
             for arm, names in topics.items()
