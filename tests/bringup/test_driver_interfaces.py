@@ -5,14 +5,16 @@ driver's (names and types from the upstream facts, its rate); `cell <profile>` r
 adapter, dmp, learner and recorder on it; a kinesthetic demonstration is recorded in free drive
 (released through the driver's own service), a robot-backend episode of two updates runs through
 the adapter and the driver's command stream, and the demonstration is replayed onto the arms.
-Then the adapter's safety stops: a cancel (empty trajectory), a SIGKILLed commanding node and
-silent joint_states (the physics process stopped) each stop a motion, and the driver holds.
+Then the adapter's safety stops: a cancel (empty trajectory) and a SIGKILLed commanding node each
+stop a motion, and the driver holds. Silent joint_states stop it too, on the system clock, as on a
+real cell: the bridge stamps like a real driver, the adapter runs alone, and its physics is stopped.
 """
 
 import os
 import re
 import signal
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +41,7 @@ ARMS = ('left', 'right')
 DRIVERS = ('barrett_wam_node', 'wam_ros2', 'geodude_ros2_control')
 TEACHING = (2.0, 0.2)  # s: the teacher's guided motion and its settling at the end
 GUIDING = re.compile(r'guiding both hands for [0-9.]+ s from sim time ([0-9.]+) s')
+SILENCE = (1.5, 3.0)  # s: the adapter's state_timeout in the silence test, and how long its driver is stopped
 TEACHER_IK_SEED = np.array([1.2, 0.6, 0.0, 1.8, 0.0, 0.4, 0.0])  # the virtual teacher's default ik_seed
 # The test's readers of 500 Hz streams keep only the newest message: one process spinning one callback
 # at a time would otherwise fall behind on a loaded machine and read old states.
@@ -258,7 +261,7 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     assert wait_until(lambda: all(f.done() for f in futures), 60.0, spin), logs()
     assert all(f.result().success for f in futures), [f.result() for f in futures]
     assert wait_until(lambda: all(arms.gap(a, HOME_IN_LIMITS) < 0.01 for a in ARMS), 60.0, spin), logs()
-    _safety_stops(ros_node, processes, bridge, cell, commander, arms, spin, logs)
+    _safety_stops(ros_node, processes, cell, commander, arms, spin, logs)
     assert processes.stop(cell) == 0, logs()
     assert processes.stop(bridge) == 0, logs()
 
@@ -270,8 +273,8 @@ def _spin_for(seconds: float, spin) -> None:
 def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs, note: str = '') -> None:
     """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal.
 
-    Judged on the relayed states' stamps (sim time): on a loaded machine they reach the test late, so
-    the stop's sim time is also taken from the driver's own joint_states, which are not relayed (one
+    Judged on the relayed states' stamps (the driver's time): on a loaded machine they reach the test
+    late, so the stop's time is also taken from the driver's own joint_states, which are not relayed (one
     fresh-clone run saw the arm move 0.013 rad in the window; a lagging relay is suspected, not proven:
     the message now tells the lag and when the last set-point reached the driver).
     """
@@ -290,32 +293,38 @@ def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopp
     )
 
 
-def _safety_stops(ros_node, processes, bridge, cell, commander, arms, spin, logs) -> None:
-    """Cancel, a dead commanding node, silent joint_states: each stops the motion and the driver holds."""
+def _stopped_by(processes, proc, reason: str):
+    seen = processes.log(proc).count(reason)
+    return lambda: processes.log(proc).count(reason) > seen
 
-    def stopped_by(reason: str):
-        seen = processes.log(cell).count(reason)
-        return lambda: processes.log(cell).count(reason) > seen
 
+def _left_commands(ros_node, spin):
     publisher = ros_node.create_publisher(JointTrajectory, '/left/wam/joint_trajectory', command_qos())
     assert wait_until(lambda: publisher.get_subscription_count() > 0, 10.0, spin)
+    return publisher
 
-    def move(duration: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
-        """A slow move of joint 1, sent until the arm moves (a first command can be lost to discovery)."""
-        start = arms.latest['left'].copy()
-        goal = start.copy()
-        goal[0] += 0.6
-        q, qd = sampled_min_jerk_move(start, goal, duration, 0.01)
-        for _ in range(10):
-            publisher.publish(sampled_trajectory_msg(JOINT_NAMES, duration / (len(q) - 1), q, qd))
-            if wait_until(lambda: arms.gap('left', start) > 2e-3, 1.0, spin):
-                break
-        assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
-        return start, goal
+
+def _slow_move(publisher, arms: _Arms, spin, logs, duration: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
+    """A slow move of the left joint 1, sent until the arm moves (a first command can be lost to discovery)."""
+    start = arms.latest['left'].copy()
+    goal = start.copy()
+    goal[0] += 0.6
+    q, qd = sampled_min_jerk_move(start, goal, duration, 0.01)
+    for _ in range(10):
+        publisher.publish(sampled_trajectory_msg(JOINT_NAMES, duration / (len(q) - 1), q, qd))
+        if wait_until(lambda: arms.gap('left', start) > 2e-3, 1.0, spin):
+            break
+    assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
+    return start, goal
+
+
+def _safety_stops(ros_node, processes, cell, commander, arms, spin, logs) -> None:
+    """Cancel, a dead commanding node: each stops the motion and the driver holds."""
+    publisher = _left_commands(ros_node, spin)
 
     # Cancel: an empty trajectory.
-    start, goal = move()
-    stopped = stopped_by('motion stopped: an empty trajectory')
+    start, goal = _slow_move(publisher, arms, spin, logs)
+    stopped = _stopped_by(processes, cell, 'motion stopped: an empty trajectory')
     publisher.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
     _stopped_short(arms, spin, start, goal, stopped, logs)
 
@@ -326,24 +335,65 @@ def _safety_stops(ros_node, processes, bridge, cell, commander, arms, spin, logs
     commander.stdin.flush()
     assert wait_until(lambda: 'sent' in processes.log(commander), 30.0, spin), processes.log(commander)
     assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
-    stopped = stopped_by('lost its liveliness')
+    stopped = _stopped_by(processes, cell, 'lost its liveliness')
     os.kill(commander.pid, signal.SIGKILL)
     commander.wait(5)
     goal = start.copy()
     goal[0] -= 0.6
     _stopped_short(arms, spin, start, goal, stopped, logs)
 
-    # joint_states go silent (the physics process stopped for 1.5 s): the adapter stops the motion.
+
+@pytest.mark.parametrize('interface', DRIVERS)
+def test_silent_joint_states_stop_the_motion(ros_node, processes, interface):
+    """On the system clock, as on a real cell: the driver's physics stopped for 3 s stops a motion.
+
+    The bridge stamps its states with the system clock and publishes no /clock, as a real driver; the
+    adapter runs alone on the system clock. On sim time a stopped simulation moves no arm, and stops
+    nothing (the profile test above).
+    """
+    spin = resting_spin(ros_node.executor_for_test)
+    spec = driver_spec(interface)
+    arms = _Arms(ros_node)
+    ros_node.create_subscription(
+        JointState,
+        spec.resolve('left', spec.joint_states, DEFAULT_DRIVER_NAMESPACES),
+        lambda m: setattr(arms, 'driver_now', m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
+        NEWEST,
+    )
+    bridge = processes.start(
+        'wam_sim_bridge',
+        'sim_bridge',
+        ros_args=(
+            *('-p', f'driver_interface:={interface}', '-p', 'rollout_worker_process:=false'),
+            *('-p', 'use_sim_clock:=false', '-p', 'home_speed_fraction:=1.0'),
+        ),
+    )
+    # A silence of 1.5 s (the real cells' 0.5 s is the default): on the system clock, a loaded test
+    # machine holds up the stand-in driver itself for half a second at times.
+    adapter = processes.start(
+        'wam_driver_adapter',
+        'driver_adapter',
+        ros_args=('-p', f'driver_interface:={interface}', '-p', f'state_timeout:={SILENCE[0]}'),
+    )
+    logs = lambda: processes.log(bridge)[-3000:] + processes.log(adapter)[-6000:]  # noqa: E731
+    assert wait_until(lambda: len(arms.latest) == 2, 60.0, spin), logs()
+    publisher = _left_commands(ros_node, spin)
     children = Path(f'/proc/{bridge.pid}/task/{bridge.pid}/children').read_text().split()
     # The spawned processes of a worker-free bridge: the physics loop and multiprocessing's resource tracker.
     physics = [int(p) for p in children if b'spawn_main' in Path(f'/proc/{p}/cmdline').read_bytes()]
     assert len(physics) == 1, children
-    start, goal = move()
-    stopped = stopped_by('joint_states silent')
+    start, goal = _slow_move(publisher, arms, spin, logs)
+    stopped = _stopped_by(processes, adapter, 'joint_states silent')
     at_stop = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
     os.kill(physics[0], signal.SIGSTOP)
     try:
-        _spin_for(1.5, spin)
+        _spin_for(SILENCE[1], spin)
     finally:
         os.kill(physics[0], signal.SIGCONT)
+        resumed = time.time()
+    # The set-points streamed until the stop, queued while the physics was stopped, are taken when it
+    # resumes; the driver's hold is judged from then (its stamps are the system clock's).
+    assert wait_until(lambda: arms.driver_now > resumed, 30.0, spin), logs()
     _stopped_short(arms, spin, start, goal, stopped, logs, f'; {at_stop:.0%} of the way when the physics was stopped')
+    assert processes.stop(adapter) == 0, logs()
+    assert processes.stop(bridge) == 0, logs()

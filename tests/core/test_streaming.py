@@ -1,9 +1,10 @@
 """The driver adapter's set-point stream and the emulated drivers' streaming mode, against their rules."""
 
 import numpy as np
+import pytest
 
 from wam_cell_description.trajectory_validation import ValidTrajectory
-from wam_driver_adapter.streaming import SetPointStream, reception_gap, state_is_fresh
+from wam_driver_adapter.streaming import SetPointStream, stamp_gap, state_is_fresh
 from wam_sim_bridge.core.controller import ArmController
 
 Q0 = np.zeros(7)
@@ -37,12 +38,12 @@ def test_state_freshness():
     assert state_is_fresh(9.6, 10.0, 0.5) and not state_is_fresh(9.4, 10.0, 0.5)
 
 
-def test_reception_gap_between_two_states():
-    assert reception_gap(10_000_000_000, 11_500_000_000) == 1.5  # a silence of 1.5 s, however late it is seen
-    assert reception_gap(10_000_000_000, 10_002_000_000) == 0.002
-    # The first state, a middleware without reception stamps, or a clock stepped back: no gap.
-    assert reception_gap(0, 10_000_000_000) == 0.0 and reception_gap(10_000_000_000, 0) == 0.0
-    assert reception_gap(10_000_000_000, 9_000_000_000) == 0.0
+def test_stamp_gap_between_two_states():
+    assert stamp_gap(10.0, 11.5) == 1.5  # the driver silent for 1.5 s of its time, however late it is seen
+    assert stamp_gap(10.0, 10.002) == pytest.approx(0.002)
+    # The first state, a driver that does not stamp, or one restarted (its time stepped back): no gap.
+    assert stamp_gap(0.0, 10.0) == 0.0 and stamp_gap(10.0, 0.0) == 0.0
+    assert stamp_gap(10.0, 9.0) == 0.0
 
 
 def _controller() -> ArmController:

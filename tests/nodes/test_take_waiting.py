@@ -40,19 +40,13 @@ def test_one_callback_takes_the_backlog_in_order(ros_node, with_info):
     assert callbacks == [0, 31], callbacks
 
 
-@pytest.mark.parametrize('with_info', [False, True])
-def test_a_draining_subscription_hands_over_each_message_once(ros_node, with_info):
+def test_a_draining_subscription_hands_over_each_message_once(ros_node):
     from rclpy.duration import Duration
 
     from wam_cell_description.ros.node_main import draining_subscription
 
     seen = []
-    handle = (
-        (lambda msg, info: seen.append((msg.data, isinstance(info, dict))))
-        if with_info
-        else (lambda msg: seen.append((msg.data, False)))
-    )
-    draining_subscription(ros_node, Int32, '/draining_test', handle, QOS, 30, info=with_info)
+    draining_subscription(ros_node, Int32, '/draining_test', lambda msg: seen.append(msg.data), QOS, 30)
     publisher = ros_node.create_publisher(Int32, '/draining_test', QOS)
     assert wait_until(lambda: publisher.get_subscription_count() > 0, 10.0)
     for i in range(50):
@@ -60,4 +54,4 @@ def test_a_draining_subscription_hands_over_each_message_once(ros_node, with_inf
     assert publisher.wait_for_all_acked(Duration(seconds=10))
     spin = lambda: ros_node.executor_for_test.spin_once(timeout_sec=0.1)  # noqa: E731
     assert wait_until(lambda: len(seen) == 50, 10.0, spin), seen
-    assert seen == [(i, with_info) for i in range(50)]
+    assert seen == list(range(50))

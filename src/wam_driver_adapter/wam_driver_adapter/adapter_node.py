@@ -17,8 +17,8 @@ recorder, replay and the virtual teacher run unchanged on real arms:
                     controller switched off for free drive).
 The 500 Hz traffic (the relayed states, the set-point stream) runs on the ``driver_adapter_streams``
 node, on a single-threaded executor of its own (wam_cell_description.ros.node_main.streams_node).
-Streaming also stops when the driver's joint_states are silent for state_timeout (steady clock; or,
-for a relay that ran behind, when two states' reception stamps are further apart than that):
+Streaming also stops when the driver's joint_states are silent for state_timeout (the node's clock:
+sim time on the sim; or, for a relay that ran behind, when two states' stamps are further apart):
 the WAM drivers then hold after their own command timeout; a ros2_control controller's goal is
 canceled (it holds). Rejections go to ``/driver_adapter/rejections`` as well as the log.
 """
@@ -37,7 +37,6 @@ from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.action.client import ClientGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -70,7 +69,7 @@ from wam_cell_description.trajectory_validation import (
 )
 from wam_learning_msgs.srv import MoveToJoints
 
-from .streaming import SetPointStream, reception_gap, state_is_fresh
+from .streaming import SetPointStream, stamp_gap, state_is_fresh
 
 REJECTION_QOS = QoSProfile(
     depth=50,
@@ -108,8 +107,8 @@ class _Arm:
     driver_joints: tuple
     lock: threading.Lock = field(default_factory=threading.Lock)
     measured: np.ndarray | None = None
-    last_state: float | None = None  # steady clock
-    last_received: int = 0  # the middleware's reception stamp (ns, system clock) of the latest state
+    last_state: float | None = None  # node clock (s) of the latest state relayed
+    last_stamp: float = 0.0  # the driver's stamp (s) of the latest state
     stream: SetPointStream | None = None
     started: float = 0.0  # node clock (s) of the stream's start
     last_set_point: float | None = None  # node clock (s) of the latest set-point sent
@@ -149,7 +148,7 @@ class DriverAdapterNode(Node):
             p(
                 'state_timeout',
                 0.5,
-                "silence of the driver's joint_states (s, steady clock) that stops a motion",
+                "silence of the driver's joint_states (s, node clock) that stops a motion",
                 low=0.01,
                 high=60.0,
             )
@@ -208,16 +207,12 @@ class DriverAdapterNode(Node):
         self._serve_states()
         self._serve_commands(lease)
         self._serve_services()
+        # Every timer is on the streams node: each call of a timer of the multi-threaded node costs a
+        # wait set over all of its entities, on the same interpreter as the 500 Hz relay (design §9.5).
+        # The watchdog is on the node's clock: on sim time a stopped simulation moves no arm.
         self.streams.create_timer(self.stream_period, self._stream_tick)
-        self.create_timer(1.0 / status_rate, self._publish_status, callback_group=MutuallyExclusiveCallbackGroup())
-        # The watchdog runs on the steady clock: a stopped sim (or a dead driver) stops the node
-        # clock too, and must still stop the motion.
-        self.create_timer(
-            0.05,
-            self._watchdog,
-            callback_group=MutuallyExclusiveCallbackGroup(),
-            clock=Clock(clock_type=ClockType.STEADY_TIME),
-        )
+        self.streams.create_timer(1.0 / status_rate, self._publish_status)
+        self.streams.create_timer(0.05, self._watchdog)
         self.get_logger().info(
             f'driver_adapter: {self.spec.name} for {", ".join(self.arms)} '
             f'({", ".join(self._resolve(a, self.spec.command) for a in self.arms)})'
@@ -245,7 +240,7 @@ class DriverAdapterNode(Node):
             by_topic.setdefault(self._resolve(arm, self.spec.joint_states), []).append(arm)
         for topic, arms in by_topic.items():
             relay = partial(self._on_driver_state, arms)
-            draining_subscription(self.streams, JointState, topic, relay, state_qos, RELAY_TAKE_LIMIT, info=True)
+            draining_subscription(self.streams, JointState, topic, relay, state_qos, RELAY_TAKE_LIMIT)
         if self.spec.pose is not None:
             for arm in self.arms:
                 publisher = self.streams.create_publisher(PoseStamped, driver.topic(arm, driver.POSE), state_qos)
@@ -262,8 +257,8 @@ class DriverAdapterNode(Node):
                 )
 
     @_guarded
-    def _on_driver_state(self, arms: list[str], msg: JointState, info: dict) -> None:
-        received = int(info.get('received_timestamp', 0))
+    def _on_driver_state(self, arms: list[str], msg: JointState) -> None:
+        now, stamp = self._now(), msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         for name in arms:
             arm = self.arms[name]
             try:
@@ -272,13 +267,17 @@ class DriverAdapterNode(Node):
                 continue  # not this arm's joints
             with arm.lock:
                 arm.measured = np.asarray(relayed.position, float)
-                arm.last_state = time.monotonic()
-                gap = reception_gap(arm.last_received, received)
-                arm.last_received = received
+                arm.last_state = now
+                gap = stamp_gap(arm.last_stamp, stamp)
+                arm.last_stamp = stamp
             self.pub_states[name].publish(relayed)
             if gap > self.state_timeout:
                 # A silence the watchdog could not see: this relay was behind it (docs/design.md §9.4).
-                self._stop(name, f'joint_states silent for {gap:.2f} s (more than {self.state_timeout:g} s)')
+                self._stop(
+                    name,
+                    f"joint_states silent for {gap:.2f} s of the driver's time "
+                    f'(not sent or lost; more than {self.state_timeout:g} s)',
+                )
 
     # --- commands --------------------------------------------------------------------------
 
@@ -325,7 +324,7 @@ class DriverAdapterNode(Node):
                 return
             checked_command(msg, self.limits, 'joint_trajectory')
             with arm.lock:
-                measured, fresh = arm.measured, state_is_fresh(arm.last_state, time.monotonic(), self.state_timeout)
+                measured, fresh = arm.measured, state_is_fresh(arm.last_state, self._now(), self.state_timeout)
             if not fresh:
                 raise RequestRefused(f'no joint_states from the {self.spec.name} driver for {self.state_timeout:g} s')
             names, times, pos, vel, acc = trajectory_fields(msg)
@@ -439,13 +438,13 @@ class DriverAdapterNode(Node):
 
     @_guarded
     def _stream_tick(self) -> None:
-        now, wall = self._now(), time.monotonic()
+        now = self._now()
         for name, arm in self.arms.items():
             with arm.lock:
                 stream = arm.stream
                 if stream is None:
                     continue
-                fresh = state_is_fresh(arm.last_state, wall, self.state_timeout)
+                fresh = state_is_fresh(arm.last_state, now, self.state_timeout)
                 t = now - arm.started
                 if fresh and stream.finished(t):
                     arm.stream = None
@@ -457,11 +456,11 @@ class DriverAdapterNode(Node):
 
     @_guarded
     def _watchdog(self) -> None:
-        wall = time.monotonic()
+        now = self._now()
         for name, arm in self.arms.items():
             with arm.lock:
                 moving = arm.stream is not None or arm.goal is not None
-                fresh = state_is_fresh(arm.last_state, wall, self.state_timeout)
+                fresh = state_is_fresh(arm.last_state, now, self.state_timeout)
             if moving and not fresh:
                 self._stop(name, f'joint_states silent for more than {self.state_timeout:g} s')
 

@@ -49,17 +49,20 @@ class SetPointStream:
 
 
 def state_is_fresh(last_state: float | None, now: float, state_timeout: float) -> bool:
-    """The driver's joint_states arrived within ``state_timeout`` (steady-clock seconds)."""
+    """The driver's joint_states arrived within ``state_timeout`` (seconds of the node's clock).
+
+    On the node's clock, not the machine's: on sim time a simulation that runs slow (a loaded
+    machine) is not a silent driver; on a real cell the node's clock is the system's.
+    """
     return last_state is not None and now - last_state <= state_timeout
 
 
-def reception_gap(previous_ns: int, received_ns: int) -> float:
-    """Seconds between the middleware's receptions of two successive states (0 when either is unknown).
+def stamp_gap(previous: float, stamp: float) -> float:
+    """Seconds of the driver's own time between two successive states (0 when either is unstamped).
 
     A relay that runs behind a backlog takes the states after a silence as promptly as those before
-    it, so the time of its callbacks cannot show the silence; the reception stamps (system clock,
-    set as each state arrives) still do.
+    it, so the time of its callbacks cannot show the silence; the driver's stamps still do.
     """
-    if previous_ns <= 0 or received_ns <= 0:
+    if previous <= 0.0 or stamp <= 0.0:
         return 0.0
-    return max(0.0, (received_ns - previous_ns) * 1e-9)
+    return max(0.0, stamp - previous)

@@ -40,7 +40,14 @@ def streams_node(owner: Node) -> Node:
         parameter_overrides=[Parameter('use_sim_time', value=owner.get_parameter('use_sim_time').value)],
         start_parameter_services=False,
     )
-    owner.__dict__.setdefault('streams_nodes', []).append(streams)
+    companions = owner.__dict__.setdefault('streams_nodes', [])
+    companions.append(streams)
+    if len(companions) == 1 and streams.get_parameter('use_sim_time').value:
+        # The owner's sim clock is set from here: on the owner's multi-threaded executor every /clock
+        # message (100 Hz) cost a wait set over all of the node's entities, 27 % of a core for the
+        # learner at rest, on the interpreter its streams thread needs (docs/design.md §2.2).
+        owner._time_source.detach_node()
+        streams._time_source.attach_clock(owner.get_clock())
     return streams
 
 
@@ -66,31 +73,14 @@ def take_waiting(subscription, handle: Callable[..., None], limit: int) -> int:
 
 
 def draining_subscription(
-    node: Node,
-    msg_type,
-    topic: str,
-    handle: Callable[..., None],
-    qos,
-    limit: int,
-    *,
-    raw: bool = False,
-    info: bool = False,
+    node: Node, msg_type, topic: str, handle: Callable[..., None], qos, limit: int, *, raw: bool = False
 ):
-    """A subscription whose callback hands each message to ``handle`` and then the backlog (:func:`take_waiting`).
-
-    With ``info``, ``handle`` also gets each message's info (rclpy passes it to a callback of two arguments).
-    """
+    """A subscription whose callback hands each message to ``handle`` and then the backlog (:func:`take_waiting`)."""
     created = []
-    if info:
 
-        def callback(msg, msg_info) -> None:
-            handle(msg, msg_info)
-            take_waiting(created[0], handle, limit)
-    else:
-
-        def callback(msg) -> None:
-            handle(msg)
-            take_waiting(created[0], handle, limit)
+    def callback(msg) -> None:
+        handle(msg)
+        take_waiting(created[0], handle, limit)
 
     created.append(node.create_subscription(msg_type, topic, callback, qos, raw=raw))
     return created[0]

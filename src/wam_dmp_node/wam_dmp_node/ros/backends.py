@@ -439,7 +439,8 @@ class RobotBackend:
         except ValueError:
             return  # not this arm's joints (a combined joint_states topic carries both arms)
         qd = np.zeros(7) if qd is None else qd
-        now = time.monotonic()
+        # The node's clock (sim time on the sim): a simulation that runs slow is not a silent driver.
+        now = self._ros_now()
         # The driver's stamp says when the state was measured; delivery latency would skew the reward.
         stamp = stamp_seconds(msg.header.stamp)
         with self._lock:
@@ -462,7 +463,7 @@ class RobotBackend:
         while True:
             with self._lock:
                 latest = self._latest.get(arm)
-            if latest is not None and time.monotonic() - latest[0] < self.state_timeout:
+            if latest is not None and self._ros_now() - latest[0] < self.state_timeout:
                 return latest[1]
             if time.monotonic() > deadline:
                 raise BackendError(f'no joint_states from the {arm} arm for {wait:.1f} s')
@@ -557,7 +558,7 @@ class RobotBackend:
         while True:
             time.sleep(0.01)
             with self._lock:
-                silent = [a for a in commands if (self._latest.get(a, (0,))[0] < time.monotonic() - self.state_timeout)]
+                silent = [a for a in commands if (self._latest.get(a, (0,))[0] < self._ros_now() - self.state_timeout)]
                 covered = all(self._recording[a].stamps and self._recording[a].stamps[-1] >= end for a in commands)
             if silent:
                 raise BackendError(f'joint_states stopped during execution ({", ".join(silent)})')
