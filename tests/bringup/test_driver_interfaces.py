@@ -270,7 +270,9 @@ def _spin_for(seconds: float, spin) -> None:
     wait_until(lambda: False, seconds, spin)
 
 
-def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs, note: str = '') -> None:
+def _stopped_short(
+    arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopped, logs, note: str = '', settle: float = 1.5
+) -> None:
     """The adapter stopped the motion (stopped() true), the left arm holds still, well before the goal.
 
     Judged on the relayed states' stamps (the driver's time): on a loaded machine they reach the test
@@ -279,10 +281,10 @@ def _stopped_short(arms: _Arms, spin, start: np.ndarray, goal: np.ndarray, stopp
     the message now tells the lag and when the last set-point reached the driver).
     """
     assert wait_until(stopped, 15.0, spin), logs()  # a dead commander's lease: 6 s
-    # The driver's own command timeout (0.5 s at most) then holds; 1.5 s covers it.
+    # The driver's own command timeout (0.5 s at most) then holds; ``settle`` (1.5 s) covers it.
     lag = arms.driver_now - arms.stamps['left']
     seen = max(arms.stamps['left'], arms.driver_now)
-    assert wait_until(lambda: arms.stamps['left'] >= seen + 1.5, 30.0, spin), 'sim time stalled'
+    assert wait_until(lambda: arms.stamps['left'] >= seen + settle, 30.0, spin), 'sim time stalled'
     before, held_from = arms.latest['left'].copy(), arms.stamps['left']
     assert wait_until(lambda: arms.stamps['left'] >= held_from + 0.6, 30.0, spin), 'sim time stalled'
     moved = float(np.max(np.abs(arms.latest['left'] - before)))
@@ -391,9 +393,11 @@ def test_silent_joint_states_stop_the_motion(ros_node, processes, interface):
     finally:
         os.kill(physics[0], signal.SIGCONT)
         resumed = time.time()
-    # The set-points streamed until the stop, queued while the physics was stopped, are taken when it
-    # resumes; the driver's hold is judged from then (its stamps are the system clock's).
+    # The set-points streamed until the stop (state_timeout of them), queued while the physics was
+    # stopped, are taken when it resumes: the arm goes there at the driver's rate limits, then holds.
+    # The hold is judged from then (the driver's stamps are the system clock's), 3 s on.
     assert wait_until(lambda: arms.driver_now > resumed, 30.0, spin), logs()
-    _stopped_short(arms, spin, start, goal, stopped, logs, f'; {at_stop:.0%} of the way when the physics was stopped')
+    note = f'; {at_stop:.0%} of the way when the physics was stopped'
+    _stopped_short(arms, spin, start, goal, stopped, logs, note, settle=3.0)
     assert processes.stop(adapter) == 0, logs()
     assert processes.stop(bridge) == 0, logs()

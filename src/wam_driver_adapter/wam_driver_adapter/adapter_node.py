@@ -210,7 +210,11 @@ class DriverAdapterNode(Node):
         # Every timer is on the streams node: each call of a timer of the multi-threaded node costs a
         # wait set over all of its entities, on the same interpreter as the 500 Hz relay (design §9.5).
         # The watchdog is on the node's clock: on sim time a stopped simulation moves no arm.
-        self.streams.create_timer(self.stream_period, self._stream_tick)
+        # The stream's timer runs while an arm streams (a WAM driver's motion); it is reset under
+        # _streaming when a stream starts, and canceled under it once no arm streams.
+        self._streaming = threading.Lock()
+        self._stream_timer = self.streams.create_timer(self.stream_period, self._stream_tick)
+        self._stream_timer.cancel()
         self.streams.create_timer(1.0 / status_rate, self._publish_status)
         self.streams.create_timer(0.05, self._watchdog)
         self.get_logger().info(
@@ -340,9 +344,11 @@ class DriverAdapterNode(Node):
         if self.action_clients:
             self._forward(name, traj.times, traj.positions, traj.velocities, traj.accelerations)
         else:
-            with arm.lock:
-                arm.stream = SetPointStream(traj, measured, self.end_hold)
-                arm.started = self._now()
+            with self._streaming:
+                with arm.lock:
+                    arm.stream = SetPointStream(traj, measured, self.end_hold)
+                    arm.started = self._now()
+                self._stream_timer.reset()
             # The WAM drivers take the first command after a pause only as the start of streaming.
             self._publish_set_point(name, measured)
         accepted = f'{name}: {len(traj.times)} points over {traj.times[-1]:.3g} s to {self.spec.name}'
@@ -453,6 +459,9 @@ class DriverAdapterNode(Node):
                 self._stop(name, f'joint_states silent for more than {self.state_timeout:g} s')
                 continue
             self._publish_set_point(name, stream.at(t))
+        with self._streaming:
+            if all(arm.stream is None for arm in self.arms.values()):
+                self._stream_timer.cancel()
 
     @_guarded
     def _watchdog(self) -> None:
