@@ -88,14 +88,18 @@ RELAY_TAKE_LIMIT = 100  # states relayed per callback at most, so the stream's t
 
 
 def _guarded(callback):
-    """No exception leaves a callback: logged while the node runs, ignored once it shuts down."""
+    """No exception leaves a callback: logged while the node runs, ignored once it shuts down.
+
+    Shutting down includes destroy_node(): the streams thread stops after it, and a timer of the
+    streams node may still use an entity of this node meanwhile.
+    """
 
     @functools.wraps(callback)
     def run(self, *args):
         try:
             return callback(self, *args)
         except Exception as exc:  # noqa: BLE001
-            if self.context.ok():
+            if self.context.ok() and not self.closing:
                 self.get_logger().error(f'{callback.__name__.strip("_")}: {type(exc).__name__}: {exc}')
 
     return run
@@ -120,6 +124,7 @@ class DriverAdapterNode(Node):
 
     def __init__(self) -> None:
         super().__init__('driver_adapter')
+        self.closing = False
         p = partial(declare, self)
         self.spec = driver.driver_spec(
             str(p('driver_interface', 'barrett_wam_node', f'the driver: {", ".join(driver.DRIVERS)}'))
@@ -221,6 +226,10 @@ class DriverAdapterNode(Node):
             f'driver_adapter: {self.spec.name} for {", ".join(self.arms)} '
             f'({", ".join(self._resolve(a, self.spec.command) for a in self.arms)})'
         )
+
+    def destroy_node(self) -> None:
+        self.closing = True
+        super().destroy_node()
 
     # --- names -----------------------------------------------------------------------------
 

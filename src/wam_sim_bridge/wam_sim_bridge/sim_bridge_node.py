@@ -24,7 +24,7 @@ reasons on ``/sim_bridge/rejections`` (std_msgs/String "<arm>: <reason>", reliab
 local, depth 50: refused commands and dropped teacher paths and wrenches) and ``/clock`` (at
 clock_rate) when use_sim_clock is true.
 
-QoS: joint_states and pose are reliable, keep-last with 2 s of history (so a reliable reader
+QoS: joint_states and pose are reliable, keep-last with 4 s of history (so a reliable reader
 that was descheduled for a while still gets its repairs; a reader on default QoS matches), the
 command topics reliable depth 10; teacher_path reliable depth 1; teacher_wrench is best effort
 depth 1 (only the newest force matters); /clock is best effort depth 1 like Gazebo's. The command

@@ -14,10 +14,10 @@ from rclpy.qos import HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPo
 COMMAND_LEASE = 6.0
 
 # Seconds of history a reliable writer and reader of a 500 Hz state topic keep: a reader held up
-# that long catches up without a gap. Longer is not better for the writer: repairing a long backlog
-# holds it while the physics loop publishes (4 s was tried; the loop then stalled for half a second
-# in a quiet run, and the driver adapter took that for a silent driver).
-STATE_HISTORY = 2.0
+# that long catches up without a gap. With 2 s, fresh-clone runs on two cores lost 0.45 s and 1.2 s
+# of a recorded demonstration (docs/design.md §9.5). (4 s was tried once before, when the driver
+# adapter judged silence on the steady clock and took the delays of that run for a silent driver.)
+STATE_HISTORY = 4.0
 
 
 def state_qos(rate_hz: float) -> QoSProfile:
