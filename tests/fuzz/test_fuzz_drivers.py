@@ -283,11 +283,13 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
         cell.driver_command[arm].publish(command)
         bad_rate = spec.uses_rate_limits and rate is not None and not (math.isfinite(rate) and rate > 0)
         accepted = _valid(q) and not bad_rate
-        if not accepted:
+        if accepted:
+            # Past the driver's command timeout (sim time): the lone command started a stream that has
+            # ended, so the next example's command is a first one again.
+            cell.sim_wait(spec.command_timeout + 0.2)
+        else:  # a refused command starts no stream
             assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{q} not refused'
-        # Past the driver's command timeout (sim time): the lone command started a stream that has ended,
-        # so the next example's command is a first one again.
-        cell.sim_wait(spec.command_timeout + 0.2)
+            cell.spin_for(0.3)
         assert len(cell.rejections) == seen + (not accepted), cell.rejections[seen:]
         assert cell.moved(before) < MOVED  # the first command of a stream is discarded, a bad one refused
         cell.count(interface, accepted)
@@ -383,8 +385,8 @@ def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
         cell.spin_for(0.3)
         assert cell.moved(before) < MOVED
     cell.count(interface, kind in ('valid', 'stop'))
-    if cell.spec.command_timeout is not None:
-        cell.sim_wait(cell.spec.command_timeout + 0.2)  # the driver has left streaming
+    if cell.spec.command_timeout is not None and kind in ('valid', 'stop'):
+        cell.sim_wait(cell.spec.command_timeout + 0.2)  # the driver has left streaming (a refused one never began)
     cell.alive()
 
 
