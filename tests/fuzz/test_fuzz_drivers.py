@@ -24,13 +24,14 @@ from ros_harness import ProcessGroup
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from std_srvs.srv import SetBool
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.collision import DEFAULT_CLEARANCE, first_contact
 from wam_cell_description.kinematics import ARMS, HOME_IN_LIMITS, JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, Cell
 from wam_cell_description.motion import min_jerk_duration, sampled_min_jerk_move
 from wam_cell_description.ros.conversions import interface_class, joint_state_arrays, sampled_trajectory_msg
+from wam_cell_description.ros.parameters import MESSAGE_LIMITS
 from wam_cell_description.ros.qos import command_qos
 from wam_learning_msgs.srv import MoveToJoints
 
@@ -317,6 +318,28 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
     cell.alive()
 
 
+def test_a_driver_command_over_max_message_bytes_is_refused_unread(driver_cell):
+    """Each driver's own command topic, on each arm: a message over the bound is refused, naming it."""
+    cell = driver_cell
+    spec = cell.spec
+    for arm in ARMS:
+        before = cell.at_rest()
+        seen = len(cell.rejections)
+        if spec.controller is None:
+            command = cell.driver_command[arm].msg_type()
+            values = command.joint_states if hasattr(command, 'joint_states') else command.joints
+            values.frombytes(bytes(OVER_MESSAGE_BOUND))
+        else:
+            command = _adapter_command('bytes', before[arm], before[arm], spec.arm_joint_names(arm))
+        cell.driver_command[arm].publish(command)
+        assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{arm}: not refused'
+        assert 'max_message_bytes' in cell.rejections[seen], cell.rejections[seen:]
+        cell.spin_for(0.3)
+        assert cell.moved(before) < MOVED
+        cell.count(f'{cell.name}: {spec.command.format(arm=arm)}', False)
+    cell.alive()
+
+
 CONTROLLER_NAMES = ['left_arm_position_controller', 'right_arm_position_controller', 'bogus', '', 'x' * 300]
 
 
@@ -343,13 +366,18 @@ def test_switch_controller(driver_cell, activate, deactivate, strictness):
     cell.alive()
 
 
-ADAPTER_COMMANDS = ['valid', 'valid', 'stop', 'nan', 'fast', 'outside', 'names', 'far', 'forever', 'many']
+ADAPTER_COMMANDS = ['valid', 'valid', 'stop', 'nan', 'fast', 'outside', 'names', 'far', 'forever', 'many', 'bytes']
+OVER_MESSAGE_BOUND = MESSAGE_LIMITS['max_message_bytes'][0] + 4096  # bytes: a message refused unread
 
 
 def _adapter_command(kind: str, q_now: np.ndarray, goal: np.ndarray, names=JOINT_NAMES) -> JointTrajectory:
     """A joint_trajectory of ``kind`` in ``names`` (the cell's by default), from the measured pose ``q_now``."""
     if kind == 'stop':
         return JointTrajectory(joint_names=list(names))
+    if kind == 'bytes':  # one point whose positions alone are over max_message_bytes
+        point = JointTrajectoryPoint()
+        point.positions.frombytes(bytes(OVER_MESSAGE_BOUND))
+        return JointTrajectory(joint_names=list(names), points=[point])
     start = q_now + 0.2 if kind == 'far' else q_now
     end = q_now + 1.0 if kind == 'fast' else goal
     positions, velocities = sampled_min_jerk_move(start, end, 0.8, 0.02)
@@ -369,6 +397,7 @@ def _adapter_command(kind: str, q_now: np.ndarray, goal: np.ndarray, names=JOINT
 
 @examples(ci=2)
 @given(arm=st.sampled_from(ARMS), kind=st.sampled_from(ADAPTER_COMMANDS), offsets=OFFSETS)
+@example(arm='left', kind='bytes', offsets=np.zeros(7))  # in CI too: refused unread, naming its limit
 def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
     """The cell's joint_trajectory through the adapter: a valid one is followed, a bad one refused, a stop stops."""
     cell = driver_cell
@@ -382,6 +411,8 @@ def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
         assert len(cell.rejections) == seen, cell.rejections[seen:]
     elif kind != 'stop':
         assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{kind} not refused'
+        if kind == 'bytes':
+            assert 'max_message_bytes' in cell.rejections[seen], cell.rejections[seen:]
         cell.spin_for(0.3)
         assert cell.moved(before) < MOVED
     cell.count(interface, kind in ('valid', 'stop'))

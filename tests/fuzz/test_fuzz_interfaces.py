@@ -25,19 +25,20 @@ import pytest
 from action_msgs.msg import GoalStatus
 from demo_files import write_slow_demo
 from geometry_msgs.msg import WrenchStamped
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from nav_msgs.msg import Path as PathMsg
 from ros_harness import ProcessGroup
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from std_srvs.srv import SetBool, Trigger
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_cell_description import driver_interface as driver
 from wam_cell_description.kinematics import ARMS, JOINT_NAMES, Cell, flange_positions
 from wam_cell_description.motion import sampled_min_jerk_move
 from wam_cell_description.ros.conversions import joint_state_arrays, path_msg, stamp_seconds, trajectory_msg
+from wam_cell_description.ros.parameters import MESSAGE_LIMITS
 from wam_dmp_node.core.files.mcap_reader import read_info
 from wam_dmp_node.core.learning.demonstration import min_jerk_demonstration
 from wam_dmp_node.core.learning.dmp import fit_dmp
@@ -659,10 +660,33 @@ def test_execute_rollouts(cell, request):
 
 # -- sim bridge: each arm's joint_trajectory, go_home, hold_joint_pos, gravity_comp ---------------
 
-LIVE_COMMANDS = ['valid', 'valid', 'empty', 'nan', 'fast', 'outside', 'names', 'far', 'forever', 'many', 'late']
+LIVE_COMMANDS = [
+    'valid',
+    'valid',
+    'empty',
+    'nan',
+    'fast',
+    'outside',
+    'names',
+    'far',
+    'forever',
+    'many',
+    'late',
+    'bytes',
+]
+OVER_MESSAGE_BOUND = MESSAGE_LIMITS['max_message_bytes'][0] + 4096  # bytes: a message refused unread
+
+
+def over_bound_trajectory(names=JOINT_NAMES) -> JointTrajectory:
+    """A joint_trajectory of one point whose positions alone are over max_message_bytes."""
+    point = JointTrajectoryPoint()
+    point.positions.frombytes(bytes(OVER_MESSAGE_BOUND))
+    return JointTrajectory(joint_names=list(names), points=[point])
 
 
 def _live_command(kind: str, q_now: np.ndarray, delta: np.ndarray):
+    if kind == 'bytes':
+        return over_bound_trajectory(), None
     if kind == 'far':
         return _arm_command('valid', q_now + 0.2), None
     times = np.linspace(0.0, 0.8, 41)
@@ -680,6 +704,7 @@ def _live_command(kind: str, q_now: np.ndarray, delta: np.ndarray):
     kind=st.sampled_from(LIVE_COMMANDS),
     delta=st.lists(st.floats(-0.08, 0.08), min_size=7, max_size=7).map(np.array),
 )
+@example(arm='right', kind='bytes', delta=np.zeros(7))  # in CI too: refused unread, naming its limit
 def test_joint_trajectory(cell, arm, kind, delta):
     delta[1], delta[3] = abs(delta[1]), -abs(delta[3])  # j2 and j4 start at a joint limit
     arms_before = cell.arms_at_rest()
@@ -700,6 +725,8 @@ def test_joint_trajectory(cell, arm, kind, delta):
     else:
         rejected = lambda: any(r.startswith(f'{arm}:') for r in cell.rejections[seen:])  # noqa: E731
         assert cell.client.wait_until(rejected, ANSWER_BOUND), f'{kind} command not rejected'
+        if kind == 'bytes':
+            assert any('max_message_bytes' in r for r in cell.rejections[seen:]), cell.rejections[seen:]
         cell.count(interface, False)
         cell.spin_for(0.2)
         cell.unchanged(arms_before)
@@ -715,6 +742,7 @@ TEACHER_INPUTS = [
     'unordered_path',
     'long_path',
     'many_poses',
+    'bytes_path',
     'nan_wrench',
     'inf_wrench',
     'huge_wrench',
@@ -752,7 +780,10 @@ def _teacher_path(kind: str, now: float, start: np.ndarray, lift: np.ndarray, in
     elif kind == 'many_poses':
         times = now + 0.2 + np.linspace(0.0, 100.0, 100_001)
         points = np.broadcast_to(start, (100_001, 3))
-    return path_msg(times, points, 'world')
+    msg = path_msg(times, points, 'world')
+    if kind == 'bytes_path':
+        msg.header.frame_id = 'x' * OVER_MESSAGE_BOUND
+    return msg
 
 
 @given(
@@ -762,6 +793,7 @@ def _teacher_path(kind: str, now: float, start: np.ndarray, lift: np.ndarray, in
     height=LIFTS,
     index=st.integers(0, 40),
 )
+@example(arm='left', kind='bytes_path', force=300.0, height=0.02, index=0)  # in CI too: refused unread
 def test_teacher_path_and_wrench(cell, arm, kind, force, height, index):
     """The teaching hand: a valid path pulls the flange along it; a bad path or wrench moves nothing."""
     arms_before = cell.arms_at_rest()
@@ -805,18 +837,22 @@ def test_teacher_path_and_wrench(cell, arm, kind, force, height, index):
     else:
         cell.count(interface, kind == 'empty_path')
         if kind != 'empty_path':  # an empty path is the hand letting go
-            _teaching_input_refused(cell, arm, seen, ANSWER_BOUND + PER_POINT * len(path.poses))
+            naming = 'max_message_bytes' if kind == 'bytes_path' else ''
+            _teaching_input_refused(cell, arm, seen, ANSWER_BOUND + PER_POINT * len(path.poses), naming)
         cell.spin_for(0.8)  # past the path's start and end
         cell.unchanged(arms_before)
     cell.alive()
 
 
-def _teaching_input_refused(cell: FuzzCell, arm: str, seen: int, bound: float) -> None:
-    """The bridge reports the dropped path or wrench within ``bound``.
+def _teaching_input_refused(cell: FuzzCell, arm: str, seen: int, bound: float, naming: str = '') -> None:
+    """The bridge reports the dropped path or wrench within ``bound``, its reason naming ``naming``.
 
     Waiting for it also keeps the next example's path from queueing behind this one's conversion.
     """
-    refused = lambda: any(r.startswith(f'{arm}: ') and 'teacher' in r for r in cell.rejections[seen:])  # noqa: E731
+
+    def refused() -> bool:
+        return any(r.startswith(f'{arm}: ') and 'teacher' in r and naming in r for r in cell.rejections[seen:])
+
     assert cell.client.wait_until(refused, bound), f'no rejection of the {arm} teaching input in {bound:g} s'
 
 

@@ -29,7 +29,12 @@ class Busy(RequestRefused):
 def at_most(what: str, value: int | float, limit: int | float, parameter: str) -> None:
     """Refuse ``value`` above ``limit`` (``what`` names the quantity, ``parameter`` the limit's parameter)."""
     if value > limit:
-        raise RequestRefused(f'{what}: {value:g} is over the limit of {limit:g} (parameter {parameter})')
+        raise RequestRefused(f'{what}: {_number(value)} is over the limit of {_number(limit)} (parameter {parameter})')
+
+
+def _number(x: int | float) -> str:
+    """An integer in full (a count of 16 777 217 bytes is not 1.67772e+07), any other number in %g."""
+    return str(x) if isinstance(x, int) else f'{x:g}'
 
 
 def finite(what: str, values: Sequence[float] | float) -> None:

@@ -58,8 +58,15 @@ from wam_cell_description.ros.conversions import (
     trajectory_fields,
     trajectory_msg,
 )
-from wam_cell_description.ros.node_main import draining_subscription, run_node, streams_node
-from wam_cell_description.ros.parameters import COMMAND_LIMITS, RequestLimits, checked_command, declare, declare_cell
+from wam_cell_description.ros.node_main import bounded_subscription, draining_subscription, run_node, streams_node
+from wam_cell_description.ros.parameters import (
+    COMMAND_LIMITS,
+    MESSAGE_LIMITS,
+    RequestLimits,
+    checked_command,
+    declare,
+    declare_cell,
+)
 from wam_cell_description.ros.qos import command_qos
 from wam_cell_description.ros.qos import state_qos as cell_state_qos
 from wam_cell_description.trajectory_validation import (
@@ -202,7 +209,7 @@ class DriverAdapterNode(Node):
                 high=0.5,
             )
         )
-        self.limits = RequestLimits(self, COMMAND_LIMITS)
+        self.limits = RequestLimits(self, {**COMMAND_LIMITS, **MESSAGE_LIMITS})
         self.arms = {arm: _Arm(arm, self.spec.arm_joint_names(arm)) for arm in arm_names}
         self._drivers_group = ReentrantCallbackGroup()
         self.pub_reject = self.create_publisher(String, '/driver_adapter/rejections', REJECTION_QOS)
@@ -299,11 +306,14 @@ class DriverAdapterNode(Node):
         group = MutuallyExclusiveCallbackGroup()  # an arm's commands in the order sent
         self.pub_driver, self.action_clients = {}, {}
         for arm in self.arms:
-            self.create_subscription(
+            bounded_subscription(
+                self,
                 JointTrajectory,
                 driver.topic(arm, driver.JOINT_TRAJECTORY),
                 lambda m, arm=arm: self._on_trajectory(arm, m),
                 qos,
+                self.limits,
+                lambda reason, arm=arm: self._reject(arm, reason),
                 callback_group=group,
                 event_callbacks=SubscriptionEventCallbacks(
                     liveliness=lambda info, arm=arm: self._on_liveliness(arm, info)

@@ -30,6 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 from controller_manager_msgs.msg import ControllerState
 from wam_cell_description.driver_interface import DriverSpec
 from wam_cell_description.ros.conversions import interface_class, streamed_values
+from wam_cell_description.ros.node_main import bounded_subscription
 from wam_cell_description.trajectory_validation import checked_joint_positions
 
 from .core.world import default_start
@@ -50,18 +51,24 @@ class DriverEmulation:
         resolve = lambda arm, name: spec.resolve(arm, name, namespaces)  # noqa: E731
         for b, arm in enumerate(bridge.arm_names):
             if spec.controller is not None:
-                streams.create_subscription(
+                bounded_subscription(
+                    streams,
                     JointTrajectory,
                     resolve(arm, spec.command),
                     lambda m, b=b: self._on_controller_trajectory(b, m),
                     COMMAND_QOS,
+                    bridge.limits,
+                    lambda reason, b=b: self._refuse_controller_trajectory(b, reason),
                 )
                 continue
-            streams.create_subscription(
+            bounded_subscription(
+                streams,
                 interface_class(spec.command_type),
                 resolve(arm, spec.command),
                 lambda m, b=b: self._on_stream(b, m),
                 COMMAND_QOS,
+                bridge.limits,
+                lambda reason, b=b: bridge._reject(b, f'{spec.command}: {reason}'),
             )
             for role, (name, type_name) in spec.services.items():
                 handler = getattr(self, f'_{role}')
@@ -217,6 +224,12 @@ class DriverEmulation:
                 self.log.info(f'{name}: empty trajectory, holding')
                 return
             self.bridge._on_trajectory(b, msg, expected_names=self.spec.arm_joint_names(arm))
+
+    def _refuse_controller_trajectory(self, b: int, reason: str) -> None:
+        """A command refused unread: like an invalid one, it ends the arm's motion and goal, and the arm holds."""
+        with self.command_locks[b]:
+            self.commands[b] += 1
+            self.bridge._reject(b, f'{self.spec.controller.format(arm=self._arm(b))}: {reason}')
 
     def _on_goal(self, b: int, request) -> GoalResponse:
         """The controller's admission of a goal: active, and the arm's joints."""

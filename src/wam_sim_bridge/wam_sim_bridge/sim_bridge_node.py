@@ -30,6 +30,8 @@ command topics reliable depth 10; teacher_path reliable depth 1; teacher_wrench 
 depth 1 (only the newest force matters); /clock is best effort depth 1 like Gazebo's. The command
 topics and the wrench are taken on the ``sim_bridge_streams`` node, one callback at a time in the
 order sent (wam_cell_description.ros.node_main.streams_node); services on the node's own threads.
+Commands, paths and wrenches are taken serialized: one over ``max_message_bytes`` is refused before
+it is converted (docs/design.md §11).
 
 The physics + publish loop runs in a process of its own (physics_process.py): ticks on a fixed
 grid, stamped with the tick's sim time, paced on wall deadlines; batch rollouts run in a worker
@@ -58,8 +60,14 @@ from wam_cell_description.log_limits import RateLimitedLog
 from wam_cell_description.motion import min_jerk_move
 from wam_cell_description.request_limits import RequestRefused
 from wam_cell_description.ros.conversions import path_arrays, trajectory_fields
-from wam_cell_description.ros.node_main import run_node, streams_node
-from wam_cell_description.ros.parameters import RequestLimits, checked_command, declare, declare_cell
+from wam_cell_description.ros.node_main import bounded_subscription, run_node, streams_node
+from wam_cell_description.ros.parameters import (
+    MESSAGE_LIMITS,
+    RequestLimits,
+    checked_command,
+    declare,
+    declare_cell,
+)
 from wam_cell_description.trajectory_validation import TrajectoryRejected, checked_joint_positions, validate_trajectory
 from wam_learning_msgs.srv import MoveToJoints
 
@@ -83,6 +91,7 @@ REJECTION_QOS = QoSProfile(
 WORKSPACE_RADIUS = 3.0  # m around the world origin: a hand target outside is no hand
 BRIDGE_LIMITS = {
     **ROLLOUT_LIMITS,
+    **MESSAGE_LIMITS,
     'max_path_poses': (100_000, 'poses of one teacher_path'),
     'max_path_seconds': (120, 'duration of one teacher_path (s); it is sampled every tick'),
 }
@@ -280,14 +289,23 @@ class SimBridgeNode(Node):
         for b, ns in enumerate(ns_list):
             if self.driver is None:
                 self._serve_native_arm(b, ns, cbg)
-            self.streams.create_subscription(
-                WrenchStamped, f'{ns}/{driver.TEACHER_WRENCH}', lambda m, b=b: self._on_wrench(b, m), LATEST_QOS
+            bounded_subscription(
+                self.streams,
+                WrenchStamped,
+                f'{ns}/{driver.TEACHER_WRENCH}',
+                lambda m, b=b: self._on_wrench(b, m),
+                LATEST_QOS,
+                self.limits,
+                lambda reason, b=b: self._drop_teaching_input(b, f'teacher wrench dropped: {reason}'),
             )
-            self.create_subscription(
+            bounded_subscription(
+                self,
                 Path,
                 f'{ns}/{driver.TEACHER_PATH}',
                 lambda m, b=b: self._on_hand_path(b, m),
                 PATH_QOS,
+                self.limits,
+                lambda reason, b=b: self._drop_teaching_input(b, f'teacher path dropped: {reason}'),
                 callback_group=cbg,
             )
         self.pub_reject = self.create_publisher(String, '/sim_bridge/rejections', REJECTION_QOS)
@@ -310,8 +328,14 @@ class SimBridgeNode(Node):
 
     def _serve_native_arm(self, b: int, ns: str, cbg) -> None:
         """The cell's own interface of one arm (driver_interface native)."""
-        self.streams.create_subscription(
-            JointTrajectory, f'{ns}/{driver.JOINT_TRAJECTORY}', lambda m, b=b: self._on_trajectory(b, m), STATE_QOS
+        bounded_subscription(
+            self.streams,
+            JointTrajectory,
+            f'{ns}/{driver.JOINT_TRAJECTORY}',
+            lambda m, b=b: self._on_trajectory(b, m),
+            STATE_QOS,
+            self.limits,
+            lambda reason, b=b: self._reject(b, reason),
         )
         self.create_service(
             Trigger, f'{ns}/{driver.GO_HOME}', lambda rq, rs, b=b: self._go_home(b, rs), callback_group=cbg

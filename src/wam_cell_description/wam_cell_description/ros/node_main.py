@@ -18,7 +18,10 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
+
+from ..request_limits import RequestRefused
 
 STREAMS_SUFFIX = '_streams'
 
@@ -84,6 +87,36 @@ def draining_subscription(
 
     created.append(node.create_subscription(msg_type, topic, callback, qos, raw=raw))
     return created[0]
+
+
+def bounded_subscription(
+    node: Node,
+    msg_type,
+    topic: str,
+    callback: Callable[..., None],
+    qos,
+    limits,
+    refuse: Callable[[str], None],
+    **kwargs,
+):
+    """A subscription that converts a message for ``callback`` only if it is within ``max_message_bytes``.
+
+    rclpy turns a message into Python objects before any callback sees it, in time and memory in
+    proportion to its size (about 10 MB/s on two slow cores): one huge message would hold the node
+    for as long and could exhaust its memory. This subscription takes messages serialized and hands
+    ``refuse(reason)`` one over the bound (``limits``, a RequestLimits with MESSAGE_LIMITS) before
+    converting anything (docs/design.md §11).
+    """
+
+    def on_serialized(data: bytes) -> None:
+        try:
+            limits.check('max_message_bytes', len(data), f'a {topic} message (serialized bytes)')
+        except RequestRefused as exc:
+            refuse(str(exc))
+            return
+        callback(deserialize_message(data, msg_type))
+
+    return node.create_subscription(msg_type, topic, on_serialized, qos, raw=True, **kwargs)
 
 
 def _spin_in_thread(executor: Executor, stop: threading.Event) -> threading.Thread:

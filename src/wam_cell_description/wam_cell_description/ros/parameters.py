@@ -125,6 +125,13 @@ class RequestLimits:
         at_most(what, value, self._values[name], name)
 
 
+# The bound of every message on a command or teaching-hand topic (sim bridge, driver adapter), checked on
+# its serialized size before rclpy converts it (ros.node_main.bounded_subscription). 16 MiB holds the
+# largest legal command (30 000 points of 7 joints, about 7.4 MB) and path (100 000 poses, about 8 MB).
+MESSAGE_LIMITS = {
+    'max_message_bytes': (16 * 2**20, 'serialized bytes of one command or teaching-hand message'),
+}
+
 # The limits of a joint trajectory command, for every node that takes one (sim bridge, driver adapter).
 COMMAND_LIMITS = {
     'max_trajectory_points': (30_000, 'points of one arm trajectory (joint_trajectory or a rollout)'),
