@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
-from conftest import examples
+from conftest import ANSWER_BOUND, PER_POINT, examples
 from hypothesis import example, given
 from hypothesis import strategies as st
 from ros_harness import ProcessGroup
@@ -35,9 +35,6 @@ from wam_cell_description.ros.parameters import MESSAGE_LIMITS
 from wam_cell_description.ros.qos import command_qos
 from wam_learning_msgs.srv import MoveToJoints
 
-ANSWER_BOUND = (
-    2.0  # s: every request is answered (served or refused) within this, a blocking move within its duration more
-)
 MOVED = 2e-3  # rad: an arm moved
 FLOATS = st.one_of(
     st.sampled_from([0.0, -0.0, 0.05, -0.05, 0.2, 3.0, 1e3, 1e308, -1e308, math.nan, math.inf, -math.inf]),
@@ -404,13 +401,15 @@ def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
     before = cell.at_rest()
     goal = _near_home(offsets * 0.5)
     seen = len(cell.rejections)
-    cell.trajectories[arm].publish(_adapter_command(kind, before[arm], goal))
+    command = _adapter_command(kind, before[arm], goal)
+    cell.trajectories[arm].publish(command)
     interface = f'{cell.name}: {arm}/wam/joint_trajectory'
     if kind == 'valid':
         assert cell.wait_until(lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.02, 10.0), cell.rejections[seen:]
         assert len(cell.rejections) == seen, cell.rejections[seen:]
     elif kind != 'stop':
-        assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{kind} not refused'
+        bound = ANSWER_BOUND + PER_POINT * len(command.points)
+        assert cell.wait_until(lambda: len(cell.rejections) > seen, bound), f'{kind} not refused in {bound:g} s'
         if kind == 'bytes':
             assert 'max_message_bytes' in cell.rejections[seen], cell.rejections[seen:]
         cell.spin_for(0.3)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from action_msgs.msg import GoalStatus
+from conftest import ANSWER_BOUND, PER_POINT
 from demo_files import write_slow_demo
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import example, given
@@ -58,8 +59,6 @@ from wam_learning_msgs.srv import (
 from wam_sim_bridge.core.world import default_start
 from wam_sim_bridge.sim_bridge_node import PATH_QOS
 
-ANSWER_BOUND = 2.0  # s: every request is answered, served or refused, within this ...
-PER_POINT = 5e-4  # ... plus this per trajectory point (the client library converts each before a node sees it) ...
 WORK_BOUND = {'generate': 10.0, 'fit': 10.0, 'rollouts': 60.0}  # ... or, for big legal work, within these
 START = default_start()
 STEP = np.array([0.05, 0.05, 0.05, -0.05, 0.05, 0.05, 0.05])  # a small move from START inside the limits

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ANSWER_BOUND, PER_POINT
 from hypothesis import given
 from ros_harness import ProcessGroup
-from test_fuzz_interfaces import ANSWER_BOUND, PER_POINT, WORK_BOUND, _arm_command, rollout_requests
+from test_fuzz_interfaces import WORK_BOUND, _arm_command, rollout_requests
 
 from wam_cell_description.kinematics import ARMS
 from wam_learning_msgs.msg import BimanualTrajectory
