@@ -44,7 +44,7 @@ FLOATS = st.one_of(
 OFFSETS = st.lists(st.floats(-0.1, 0.1), min_size=7, max_size=7).map(np.array)
 
 
-@dataclass
+@dataclass(repr=False)  # a failing example names its cell, not its whole state
 class DriverCell:
     name: str
     spec: driver.DriverSpec
@@ -57,6 +57,9 @@ class DriverCell:
     stamps: dict = field(default_factory=dict)  # sim time of each arm's latest joint_states
     done: dict = field(default_factory=dict)  # each arm's latest move_is_done from the adapter
     rejections: list = field(default_factory=list)
+
+    def __repr__(self) -> str:
+        return f'DriverCell({self.name!r})'
 
     def sim_wait(self, seconds: float) -> None:
         """Wait ``seconds`` of sim time (the driver's stamps), bounded in wall time."""
@@ -91,6 +94,18 @@ class DriverCell:
 
     def moved(self, before: dict) -> float:
         return max(float(np.max(np.abs(self.positions[arm] - before[arm]))) for arm in ARMS)
+
+    def unmoved(self, before: dict) -> None:
+        """Both arms within MOVED of ``before``; else which joint moved how far, and the latest rejections."""
+        moves = {arm: self.positions[arm] - before[arm] for arm in ARMS}
+        if self.moved(before) >= MOVED:
+            arm = max(ARMS, key=lambda a: float(np.max(np.abs(moves[a]))))
+            joint = int(np.argmax(np.abs(moves[arm])))
+            pytest.fail(
+                f'{arm} {JOINT_NAMES[joint]} moved {moves[arm][joint]:+.4f} rad (from {before[arm][joint]:.4f}); '
+                f'moves { ({a: np.round(m, 4).tolist() for a, m in moves.items()}) }; '
+                f'latest rejections {self.rejections[-3:]}'
+            )
 
     def alive(self) -> None:
         for name, proc in self.procs.items():
@@ -244,7 +259,7 @@ def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
     else:
         assert response.message
         cell.spin_for(0.3)
-        assert cell.moved(before) < MOVED
+        cell.unmoved(before)
     cell.alive()
 
 
@@ -289,7 +304,7 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
             assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{q} not refused'
             cell.spin_for(0.3)
         assert len(cell.rejections) == seen + (not accepted), cell.rejections[seen:]
-        assert cell.moved(before) < MOVED  # the first command of a stream is discarded, a bad one refused
+        cell.unmoved(before)  # the first command of a stream is discarded, a bad one refused
         cell.count(interface, accepted)
     else:
         start = before[arm]
@@ -310,7 +325,7 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
         else:
             assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), 'not refused'
             cell.spin_for(0.2)
-            assert cell.moved(before) < MOVED
+            cell.unmoved(before)
         cell.count(interface, accepted)
     cell.alive()
 
@@ -332,7 +347,7 @@ def test_a_driver_command_over_max_message_bytes_is_refused_unread(driver_cell):
         assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), f'{arm}: not refused'
         assert 'max_message_bytes' in cell.rejections[seen], cell.rejections[seen:]
         cell.spin_for(0.3)
-        assert cell.moved(before) < MOVED
+        cell.unmoved(before)
         cell.count(f'{cell.name}: {spec.command.format(arm=arm)}', False)
     cell.alive()
 
@@ -413,7 +428,7 @@ def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
         if kind == 'bytes':
             assert 'max_message_bytes' in cell.rejections[seen], cell.rejections[seen:]
         cell.spin_for(0.3)
-        assert cell.moved(before) < MOVED
+        cell.unmoved(before)
     cell.count(interface, kind in ('valid', 'stop'))
     if cell.spec.command_timeout is not None and kind in ('valid', 'stop'):
         cell.sim_wait(cell.spec.command_timeout + 0.2)  # the driver has left streaming (a refused one never began)
@@ -454,7 +469,7 @@ def test_controller_action(driver_cell, arm, kind, offsets):
     if kind == 'names':
         assert not handle.accepted
         cell.spin_for(0.2)
-        assert cell.moved(before) < MOVED
+        cell.unmoved(before)
         cell.count(interface, False)
         return
     assert handle.accepted, kind
@@ -475,6 +490,6 @@ def test_controller_action(driver_cell, arm, kind, offsets):
         assert status == GoalStatus.STATUS_ABORTED and result.error_code == result.INVALID_GOAL, (kind, status)
         assert result.error_string
         cell.spin_for(0.2)
-        assert cell.moved(before) < MOVED
+        cell.unmoved(before)
     cell.count(interface, kind in ('valid', 'cancel'))
     cell.alive()
