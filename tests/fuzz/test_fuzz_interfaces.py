@@ -723,7 +723,8 @@ def test_joint_trajectory(cell, arm, kind, delta):
         cell.count(interface, True)
     else:
         rejected = lambda: any(r.startswith(f'{arm}:') for r in cell.rejections[seen:])  # noqa: E731
-        assert cell.client.wait_until(rejected, ANSWER_BOUND), f'{kind} command not rejected'
+        bound = ANSWER_BOUND + PER_POINT * len(command.points)  # the bridge converts each point first
+        assert cell.client.wait_until(rejected, bound), f'{kind} command not rejected in {bound:g} s'
         if kind == 'bytes':
             assert any('max_message_bytes' in r for r in cell.rejections[seen:]), cell.rejections[seen:]
         cell.count(interface, False)
