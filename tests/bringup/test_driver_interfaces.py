@@ -183,13 +183,13 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
             *('-p', 'lead_time:=1.0', '-p', 'release_by_service:=true'),
         ),
     )
-    # The teacher reports when its hands take the arms (sim time); record from just before that
-    # (the driver's stamps) to the path's end.
+    # The teacher reports when its hands take the arms (sim time, lead_time ahead); record from then
+    # (a fresh clone with the hypervisor taking half the machine took over 0.6 s of sim time to start
+    # the recording) to the path's end.
     guiding = lambda: GUIDING.search(processes.log(teacher))  # noqa: E731
     assert wait_until(guiding, 120.0, spin), processes.log(teacher) + logs()
     first_pull = float(guiding().group(1))
     path_end = first_pull + TEACHING[0] + TEACHING[1]
-    assert wait_until(lambda: driver_stamps[-1] >= first_pull - 0.3, 60.0, spin)
     started = client.call('record', path=str(demo))
     assert started.success, started.message
     # Stopped once the adapter has relayed the path's end: what has arrived by the stop is recorded.
