@@ -107,12 +107,14 @@ def bounded_subscription(
     ``refuse(reason)`` one over the bound (``limits``, a RequestLimits with MESSAGE_LIMITS) before
     converting anything (docs/design.md §11).
     """
+    bound = limits['max_message_bytes']  # read-only: read once, not per message of a 500 Hz stream
 
     def on_serialized(data: bytes) -> None:
-        try:
-            limits.check('max_message_bytes', len(data), f'a {topic} message (serialized bytes)')
-        except RequestRefused as exc:
-            refuse(str(exc))
+        if len(data) > bound:
+            try:
+                limits.check('max_message_bytes', len(data), f'a {topic} message (serialized bytes)')
+            except RequestRefused as exc:
+                refuse(str(exc))
             return
         callback(deserialize_message(data, msg_type))
 
