@@ -88,14 +88,24 @@ class _Arms:
         self.stamps: dict = {}  # the newest relayed stamp (s)
         self.driver_now = 0.0  # the newest stamp of the driver's own left joint_states (s): sim time, not relayed
         self.last_command = float('nan')  # driver_now when the driver's last left command was seen
+        self.targets: dict = {}  # arm -> positions whose closest approach is kept in ``closest``
+        self.closest: dict = {}
+        # Every state, not the newest at each spin: on a loaded machine the test spins seldom, and an
+        # approach it did not see would not count (a queue of 0.2 s per arm).
+        deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
         for arm in ARMS:
-            node.create_subscription(
-                JointState, f'/{arm}/wam/joint_states', lambda m, arm=arm: self._on(arm, m), NEWEST
-            )
+            node.create_subscription(JointState, f'/{arm}/wam/joint_states', lambda m, arm=arm: self._on(arm, m), deep)
 
     def _on(self, arm: str, msg: JointState) -> None:
         self.latest[arm] = np.array(msg.position)
         self.stamps[arm] = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if arm in self.targets:
+            self.closest[arm] = min(self.closest[arm], self.gap(arm, self.targets[arm]))
+
+    def watch(self, targets: dict) -> None:
+        """Keep each arm's closest approach to ``targets[arm]`` from now on, in ``closest``."""
+        self.closest = {arm: np.inf for arm in targets}
+        self.targets = dict(targets)
 
     def gap(self, arm: str, q: np.ndarray) -> float:
         return float(np.max(np.abs(self.latest[arm] - q)))
@@ -144,6 +154,9 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
         f'recorder.output_dir={tmp_path}',
         'driver_adapter.move_speed_fraction=1.0',
         'learner.settle_time=0.1',
+        # The learner hears its arms through the adapter's relay, which a loaded machine can hold for a
+        # second (one CI run); its silence check has its own test (tests/nodes/test_robot_backend_silence.py).
+        'learner.state_timeout=5.0',
     ]
     cell = processes.start('wam_bringup', 'cell', interface, *[a for s in sets for a in ('--set', s)])
     # The node killed in the safety stops, started now so that it is ready then.
@@ -231,7 +244,7 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
     # Replay the demonstration onto the arms from where the episode left them: through its start to its end.
     demos = {arm: load_joint_state_demo(demo, f'/{arm}/wam/joint_states')[1] for arm in ARMS}
     assert all(arms.gap(a, demos[a][-1]) < 0.3 and arms.gap(a, demos[a][0]) > 0.1 for a in ARMS)
-    passed_start, closest = set(), {a: np.inf for a in ARMS}
+    arms.watch({a: demos[a][0] for a in ARMS})
     replay = processes.start(
         'wam_dmp_node',
         'replay',
@@ -241,15 +254,11 @@ def test_profile_against_the_bridge_in_the_drivers_interface(ros_node, cell_clie
         ),
     )
 
-    def replayed() -> bool:
-        # Within the start tolerance: a streamed set-point is followed with a lag.
-        passed_start.update(a for a in ARMS if arms.gap(a, demos[a][0]) < 0.05)
-        closest.update({a: min(closest[a], arms.gap(a, demos[a][0])) for a in ARMS})
-        return replay.poll() is not None
-
-    assert wait_until(replayed, 120.0, spin), processes.log(replay)
+    assert wait_until(lambda: replay.poll() is not None, 120.0, spin), processes.log(replay)
     assert replay.returncode == 0, processes.log(replay) + logs()
-    assert passed_start == set(ARMS), f'closest to the start {closest}\n{processes.log(replay)}\n{logs()}'
+    # Within the start tolerance: a streamed set-point is followed with a lag.
+    passed_start = {a for a in ARMS if arms.closest[a] < 0.05}
+    assert passed_start == set(ARMS), f'closest to the start {arms.closest}\n{processes.log(replay)}\n{logs()}'
     assert all(arms.gap(a, demos[a][-1]) < 0.02 for a in ARMS), (
         f'{ {a: arms.gap(a, demos[a][-1]) for a in ARMS} }\n{processes.log(replay)}\n{logs()}'
     )

@@ -555,13 +555,19 @@ class RobotBackend:
         # machine that runs the simulation slower than the wall clock must not cut it short.
         end = sent + duration + self.settle_time
         wall_bound = start + 10.0 * (duration + self.settle_time) + self.state_timeout
+        silent_since = None  # the clock reading of the first check that found an arm silent
         while True:
             time.sleep(0.01)
             with self._lock:
-                silent = [a for a in commands if (self._latest.get(a, (0,))[0] < self._ros_now() - self.state_timeout)]
+                now = self._ros_now()
+                silent = [a for a in commands if self._latest.get(a, (0,))[0] < now - self.state_timeout]
                 covered = all(self._recording[a].stamps and self._recording[a].stamps[-1] >= end for a in commands)
-            if silent:
+            # The streams thread sets the clock, then takes the states that waited with it: a check between
+            # the two, after that thread was held, sees a silence that is not there. A later clock reading
+            # comes from a later pass of that thread, after those states (docs/design.md §9.3).
+            if silent and silent_since is not None and now > silent_since:
                 raise BackendError(f'joint_states stopped during execution ({", ".join(silent)})')
+            silent_since = (silent_since if silent_since is not None else now) if silent else None
             if covered:
                 break
             if time.monotonic() > wall_bound:
