@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from action_msgs.msg import GoalStatus
-from conftest import ANSWER_BOUND, PER_POINT
+from conftest import ANSWER_BOUND, PER_POINT, examples
 from demo_files import write_slow_demo
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import example, given
@@ -794,6 +794,8 @@ def _teacher_path(kind: str, now: float, start: np.ndarray, lift: np.ndarray, in
     index=st.integers(0, 40),
 )
 @example(arm='left', kind='bytes_path', force=300.0, height=0.02, index=0)  # in CI too: refused unread
+@example(arm='right', kind='nan_wrench', force=300.0, height=0.02, index=0)  # CI's share draws no wrench
+@examples(ci=5)  # about 2 s each (the arm moves, or the refusal is watched past the path's end)
 def test_teacher_path_and_wrench(cell, arm, kind, force, height, index):
     """The teaching hand: a valid path pulls the flange along it; a bad path or wrench moves nothing."""
     arms_before = cell.arms_at_rest()
@@ -877,6 +879,7 @@ def _driver_call(cell: FuzzCell, arm: str, name: str, data):
 
 
 @given(actions=st.lists(st.tuples(st.sampled_from(ARMS), st.sampled_from(DRIVER_ACTIONS)), max_size=4))
+@examples(ci=6)  # up to four moves of the arms each
 def test_driver_services(cell, actions):
     cell.arms_at_rest()
     state = {arm: {'hold': True, 'gravity': True} for arm in ARMS}

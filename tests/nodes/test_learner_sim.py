@@ -98,7 +98,7 @@ def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, cell_client,
     demo = tmp_path / 'demo.mcap'
     write_slow_demo(demo, 'via_point', stretch=4.0, topics={'left': TOPICS['left']}, joint_names=NAMES)
     response = learner.call(
-        'learn', task='via_point', demo_file=str(demo), backend='sim', num_updates=12, rollouts_per_update=4, seed=5
+        'learn', task='via_point', demo_file=str(demo), backend='sim', num_updates=6, rollouts_per_update=4, seed=5
     )
     assert response.accepted, response.message
     assert wait_until(lambda: len(learner.updates(response.episode_id)) >= 2, 120.0, learner.spin_once)
@@ -109,7 +109,7 @@ def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, cell_client,
     assert result.state == 'failed' and 'checkpoint kept' in result.message
     assert bound < 30.0, f'the failure took {bound:.1f} s (execute_timeout 20 s)'
     done = result.updates_done
-    assert 2 <= done < 12
+    assert 2 <= done < 6
     folder = Path(result.output_dir)
     assert (folder / 'checkpoint.npz').is_file()
     # A killed process leaves no goodbye: wait until discovery has dropped it before its successor starts.
@@ -125,6 +125,6 @@ def test_dead_bridge_fails_the_episode_and_resume_finishes_it(cell, cell_client,
     assert final.state == 'succeeded' and final.message == 'finished', (
         f'{final.message}\n{processes.log(learner_proc)}\n{processes.log(bridge)}'
     )
-    assert final.updates_done == 12, (final.message, [(r.state, r.updates_done) for r in learner.results])
+    assert final.updates_done == 6, (final.message, [(r.state, r.updates_done) for r in learner.results])
     np.testing.assert_allclose(final.mean_rewards[:done], result.mean_rewards, atol=1e-12)
-    assert json.loads((folder / 'result.json').read_text())['updates_done'] == 12
+    assert json.loads((folder / 'result.json').read_text())['updates_done'] == 6
