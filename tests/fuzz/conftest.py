@@ -8,6 +8,7 @@ examples per interface. WAM_FUZZ_PROFILE picks one; WAM_FUZZ_EXAMPLES overrides 
 import collections
 import os
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
@@ -26,6 +27,22 @@ _common = dict(
 settings.register_profile('ci', derandomize=True, **_common)
 settings.register_profile('fuzz', derandomize=False, **_common)
 settings.load_profile(PROFILE)
+
+
+SETTLED = (2e-4, 0.1)  # rad in s of sim time: an arm at rest moves less than this
+
+
+def still(positions: dict, stamps: dict, wait_until) -> bool:
+    """Whether every arm in ``positions`` moved less than SETTLED over its own stamps' window (sim time).
+
+    ``positions`` and ``stamps`` are the dictionaries a joint_states callback updates. The window is the
+    states' time, not the test's wall clock: a test that spins seldom (a loaded machine) sees no new
+    state in a wall-clock window, and a moving arm would look still.
+    """
+    before = {arm: q.copy() for arm, q in positions.items()}
+    since = {arm: stamps[arm] for arm in before}
+    assert wait_until(lambda: all(stamps[a] >= since[a] + SETTLED[1] for a in since), 10.0), 'sim time stalled'
+    return all(float(np.max(np.abs(positions[a] - before[a]))) < SETTLED[0] for a in before)
 
 
 def examples(ci: int) -> settings:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
-from conftest import ANSWER_BOUND, PER_POINT, examples
+from conftest import ANSWER_BOUND, PER_POINT, examples, still
 from hypothesis import example, given
 from hypothesis import strategies as st
 from ros_harness import ProcessGroup
@@ -78,18 +78,15 @@ class DriverCell:
         self.wait_until(lambda: False, seconds)
 
     def at_rest(self) -> dict:
-        """Both arms' positions once they have settled (under 0.2 mrad in 0.1 s) and the adapter moves neither.
+        """Both arms' positions once they have settled (conftest.still) and the adapter moves neither.
 
         A joint move to where an arm stands leaves it still while the adapter's motion runs: a command
         sent then would end that motion, and the adapter would report it.
         """
         deadline = time.monotonic() + 15.0
         while True:
-            before = {arm: self.positions[arm].copy() for arm in ARMS}
-            self.spin_for(0.1)
-            settled = all(np.max(np.abs(self.positions[arm] - before[arm])) < 2e-4 for arm in ARMS)
-            if settled and all(self.done.get(arm) for arm in ARMS):
-                return before
+            if still(self.positions, self.stamps, self.wait_until) and all(self.done.get(arm) for arm in ARMS):
+                return {arm: self.positions[arm].copy() for arm in ARMS}
             assert time.monotonic() < deadline, 'an arm did not settle'
 
     def moved(self, before: dict) -> float:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from action_msgs.msg import GoalStatus
-from conftest import ANSWER_BOUND, PER_POINT, examples
+from conftest import ANSWER_BOUND, PER_POINT, examples, still
 from demo_files import write_slow_demo
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import example, given
@@ -148,9 +148,7 @@ class FuzzCell:
         deadline = time.monotonic() + timeout
         assert self.client.wait_until(lambda: all(self.done.get(arm) for arm in ARMS), timeout), 'an arm kept moving'
         while True:
-            before = {arm: self.positions[arm].copy() for arm in ARMS}
-            self.spin_for(0.1)
-            if all(np.max(np.abs(self.positions[arm] - before[arm])) < 2e-4 for arm in ARMS):
+            if still(self.positions, self.stamps, self.client.wait_until):
                 return {arm: self.positions[arm].copy() for arm in ARMS}
             assert time.monotonic() < deadline, 'an arm did not settle'
 
