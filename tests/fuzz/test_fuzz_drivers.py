@@ -269,6 +269,7 @@ def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
     length=st.sampled_from([7, 7, 0, 6, 14]),
     rate=st.sampled_from([None, 0.0, -1.0, math.nan, math.inf, 0.5]),
 )
+@example(arm='left', offsets=np.zeros(7), replace=6, value=3.0, length=7, rate=None)  # a joint at its limit
 def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate):
     """The driver's own command, as a client of the driver would send it.
 
@@ -309,15 +310,20 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
         names = list(spec.arm_joint_names(arm))
         if length != 7:
             names = (names + names)[:length]
+        duration = 0.8
         if _valid(list(goal)) and length == 7:
-            positions, velocities = sampled_min_jerk_move(start, goal, 0.8, 0.02)
-            msg = sampled_trajectory_msg(names, 0.8 / (len(positions) - 1), positions, velocities)
+            # Slow enough for the velocity limits: a valid goal far away (a joint at its limit) is a valid
+            # command only as a slow move (one randomized run sent one in 0.8 s and expected it followed).
+            duration = min_jerk_duration(start, goal, 0.9, duration)
+            positions, velocities = sampled_min_jerk_move(start, goal, duration, 0.02)
+            msg = sampled_trajectory_msg(names, duration / (len(positions) - 1), positions, velocities)
         else:
             msg = sampled_trajectory_msg(names, 0.5, np.array([list(start[: len(names)]), list(goal[: len(names)])]))
         cell.driver_command[arm].publish(msg)
         accepted = _valid(list(goal)) and length == 7
         if accepted:
-            assert cell.wait_until(lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01, 10.0)
+            arrived = lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01  # noqa: E731
+            assert cell.wait_until(arrived, duration + 10.0), (cell.positions[arm] - goal, cell.rejections[seen:])
             assert len(cell.rejections) == seen, cell.rejections[seen:]
         else:
             assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), 'not refused'
