@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
-from conftest import ANSWER_BOUND, PER_POINT, examples, still
+from fuzz_settings import ANSWER_BOUND, PER_POINT, examples, still
 from hypothesis import example, given
 from hypothesis import strategies as st
 from ros_harness import ProcessGroup
@@ -78,7 +78,7 @@ class DriverCell:
         self.wait_until(lambda: False, seconds)
 
     def at_rest(self) -> dict:
-        """Both arms' positions once they have settled (conftest.still) and the adapter moves neither.
+        """Both arms' positions once they have settled (fuzz_settings.still) and the adapter moves neither.
 
         A joint move to where an arm stands leaves it still while the adapter's motion runs: a command
         sent then would end that motion, and the adapter would report it.

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from action_msgs.msg import GoalStatus
-from conftest import ANSWER_BOUND, PER_POINT, examples, still
 from demo_files import write_slow_demo
+from fuzz_settings import ANSWER_BOUND, PER_POINT, examples, still
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import example, given
 from hypothesis import strategies as st

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ANSWER_BOUND, PER_POINT
+from fuzz_settings import ANSWER_BOUND, PER_POINT
 from hypothesis import given
 from ros_harness import ProcessGroup
 from test_fuzz_interfaces import WORK_BOUND, _arm_command, rollout_requests
