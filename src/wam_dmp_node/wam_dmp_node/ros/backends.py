@@ -565,9 +565,12 @@ class RobotBackend:
             # The streams thread sets the clock, then takes the states that waited with it: a check between
             # the two, after that thread was held, sees a silence that is not there. A later clock reading
             # comes from a later pass of that thread, after those states (docs/design.md §9.3).
-            if silent and silent_since is not None and now > silent_since:
+            if not silent:
+                silent_since = None
+            elif silent_since is None:
+                silent_since = now
+            elif now > silent_since:
                 raise BackendError(f'joint_states stopped during execution ({", ".join(silent)})')
-            silent_since = (silent_since if silent_since is not None else now) if silent else None
             if covered:
                 break
             if time.monotonic() > wall_bound:
