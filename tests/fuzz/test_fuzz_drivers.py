@@ -270,6 +270,7 @@ def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
     rate=st.sampled_from([None, 0.0, -1.0, math.nan, math.inf, 0.5]),
 )
 @example(arm='left', offsets=np.zeros(7), replace=6, value=3.0, length=7, rate=None)  # a joint at its limit
+@example(arm='left', offsets=np.zeros(7), replace=3, value=0.0, length=7, rate=None)  # the elbow straight: contact
 def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate):
     """The driver's own command, as a client of the driver would send it.
 
@@ -321,16 +322,33 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
             msg = sampled_trajectory_msg(names, 0.5, np.array([list(start[: len(names)]), list(goal[: len(names)])]))
         cell.driver_command[arm].publish(msg)
         accepted = _valid(list(goal)) and length == 7
-        if accepted:
-            arrived = lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01  # noqa: E731
-            assert cell.wait_until(arrived, duration + 10.0), (cell.positions[arm] - goal, cell.rejections[seen:])
+        if accepted and _clear(arm, before, goal):
+            _arrive(cell, arm, goal, duration, seen)
+        elif accepted:
+            # A trajectory controller screens no collisions (a real one neither): the arm goes until the
+            # table or the other arm stops it (a randomized run: the elbow straightened near home). It is
+            # taken back the same way, clear of them, for the next example.
+            cell.sim_wait(duration + 0.5)
             assert len(cell.rejections) == seen, cell.rejections[seen:]
+            back = min_jerk_duration(cell.positions[arm], start, 0.9, 0.8)
+            positions, velocities = sampled_min_jerk_move(cell.positions[arm], start, back, 0.02)
+            cell.driver_command[arm].publish(
+                sampled_trajectory_msg(names, back / (len(positions) - 1), positions, velocities)
+            )
+            _arrive(cell, arm, start, back, seen)
         else:
             assert cell.wait_until(lambda: len(cell.rejections) > seen, ANSWER_BOUND), 'not refused'
             cell.spin_for(0.2)
             cell.unmoved(before)
         cell.count(interface, accepted)
     cell.alive()
+
+
+def _arrive(cell: DriverCell, arm: str, goal: np.ndarray, duration: float, seen: int) -> None:
+    """The arm reaches ``goal`` within the move's ``duration`` and 10 s more, nothing refused since ``seen``."""
+    arrived = lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01  # noqa: E731
+    assert cell.wait_until(arrived, duration + 10.0), (cell.positions[arm] - goal, cell.rejections[seen:])
+    assert len(cell.rejections) == seen, cell.rejections[seen:]
 
 
 def test_a_driver_command_over_max_message_bytes_is_refused_unread(driver_cell):
