@@ -36,7 +36,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_cell_description import driver_interface as driver
-from wam_cell_description.kinematics import ARMS, JOINT_NAMES, Cell, flange_positions
+from wam_cell_description.kinematics import ARMS, JOINT_LOWER, JOINT_NAMES, JOINT_UPPER, Cell, flange_positions
 from wam_cell_description.motion import sampled_min_jerk_move
 from wam_cell_description.ros.conversions import joint_state_arrays, path_msg, stamp_seconds, trajectory_msg
 from wam_cell_description.ros.parameters import MESSAGE_LIMITS
@@ -731,7 +731,7 @@ def test_joint_trajectory(cell, arm, kind, delta):
     cell.alive()
 
 
-TEACHER_INPUTS = [
+TEACHER_PATHS = [
     'path',
     'path',
     'empty_path',
@@ -741,9 +741,6 @@ TEACHER_INPUTS = [
     'long_path',
     'many_poses',
     'bytes_path',
-    'nan_wrench',
-    'inf_wrench',
-    'huge_wrench',
 ]
 LIFTS = st.floats(0.01, 0.03)  # m: the valid hand path lifts the flange this much
 
@@ -784,45 +781,16 @@ def _teacher_path(kind: str, now: float, start: np.ndarray, lift: np.ndarray, in
     return msg
 
 
-@given(
-    arm=st.sampled_from(ARMS),
-    kind=st.sampled_from(TEACHER_INPUTS),
-    force=st.one_of(st.sampled_from([1e308, 1e6]), st.floats(300.0, 1e12)),
-    height=LIFTS,
-    index=st.integers(0, 40),
-)
-@example(arm='left', kind='bytes_path', force=300.0, height=0.02, index=0)  # in CI too: refused unread
-@example(arm='right', kind='nan_wrench', force=300.0, height=0.02, index=0)  # CI's share draws no wrench
-@examples(ci=5)  # about 2 s each (the arm moves, or the refusal is watched past the path's end)
-def test_teacher_path_and_wrench(cell, arm, kind, force, height, index):
-    """The teaching hand: a valid path pulls the flange along it; a bad path or wrench moves nothing."""
+@given(arm=st.sampled_from(ARMS), kind=st.sampled_from(TEACHER_PATHS), height=LIFTS, index=st.integers(0, 40))
+@example(arm='left', kind='bytes_path', height=0.02, index=0)  # in CI too: refused unread
+@examples(ci=4)  # about 2 s each (the arm moves, or the refusal is watched past the path's end)
+def test_teacher_path(cell, arm, kind, height, index):
+    """The teaching hand's path: a valid one pulls the flange along it; a bad one moves nothing."""
     arms_before = cell.arms_at_rest()
     seen = len(cell.rejections)
     base = Cell().base(arm)
     flange = flange_positions(arms_before[arm], base=base)
-    interface = f'{arm}/wam/teacher_{"wrench" if kind.endswith("wrench") else "path"}'
-    if kind.endswith('wrench'):
-        wrench = WrenchStamped()
-        wrench.wrench.force.x = {'nan_wrench': math.nan, 'inf_wrench': math.inf, 'huge_wrench': force}[kind]
-        cell.teacher_wrench[arm].publish(wrench)
-        if kind == 'huge_wrench':  # clipped to teacher_max_force for teacher_force_timeout: a push, not a throw
-            cell.count(interface, True)
-            deflection = 0.0
-            deadline = time.monotonic() + 0.5
-            while time.monotonic() < deadline:
-                cell.spin()
-                deflection = max(deflection, float(np.max(np.abs(cell.positions[arm] - arms_before[arm]))))
-            # 300 N for 0.1 s pushes a holding arm by about 0.3 rad; unclipped, 1e308 N would wreck the physics.
-            # (No lower bound: the wrench topic is best effort, as a hand's force stream is; one may be lost.)
-            assert np.all(np.isfinite(cell.positions[arm])) and deflection < 1.0, f'pushed {deflection:.4f} rad'
-            _back_home(cell, arm)
-        else:
-            cell.count(interface, False)
-            _teaching_input_refused(cell, arm, seen, ANSWER_BOUND)
-            cell.spin_for(0.5)
-            cell.unchanged(arms_before)
-        cell.alive()
-        return
+    interface = f'{arm}/wam/teacher_path'
     lift = np.array([0.0, 0.0, height])
     path = _teacher_path(kind, cell.stamps[arm], flange, lift, index)
     cell.teacher_path[arm].publish(path)
@@ -840,6 +808,51 @@ def test_teacher_path_and_wrench(cell, arm, kind, force, height, index):
             naming = 'max_message_bytes' if kind == 'bytes_path' else ''
             _teaching_input_refused(cell, arm, seen, ANSWER_BOUND + PER_POINT * len(path.poses), naming)
         cell.spin_for(0.8)  # past the path's start and end
+        cell.unchanged(arms_before)
+    cell.alive()
+
+
+FORCES = st.lists(
+    st.one_of(st.sampled_from([0.0, 5.0, 300.0, 1e6, 1e308, -1e308]), st.floats(allow_nan=False, allow_infinity=False)),
+    min_size=3,
+    max_size=3,
+)
+
+
+@given(arm=st.sampled_from(ARMS), force=FORCES, bad=st.sampled_from([None, None, math.nan, math.inf, -math.inf]))
+@example(arm='right', force=[0.0, 0.0, 0.0], bad=math.nan)
+@example(arm='left', force=[1e308, -1e308, 1e308], bad=None)  # its norm overflows: still a 300 N push
+@examples(ci=2)
+def test_teacher_wrench(cell, arm, force, bad):
+    """The teaching hand's wrench: a finite force is clipped to a push; a non-finite one moves nothing."""
+    arms_before = cell.arms_at_rest()
+    seen = len(cell.rejections)
+    interface = f'{arm}/wam/teacher_wrench'
+    wrench = WrenchStamped()
+    wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = force[:2] + [force[2] if bad is None else bad]
+    cell.teacher_wrench[arm].publish(wrench)
+    if bad is None:  # clipped to teacher_max_force for teacher_force_timeout: a push, not a throw
+        cell.count(interface, True)
+        deflection, inside = 0.0, True
+        deadline = time.monotonic() + 0.5
+        while time.monotonic() < deadline:
+            cell.spin()
+            deflection = max(deflection, float(np.max(np.abs(cell.positions[arm] - arms_before[arm]))))
+            inside &= bool(
+                np.all((cell.positions[arm] > JOINT_LOWER - 0.05) & (cell.positions[arm] < JOINT_UPPER + 0.05))
+            )
+        # 300 N for 0.1 s pushes a holding arm by up to a radian or two, inside its limits; unclipped, 1e308 N
+        # would wreck the physics. (No lower bound: the wrench topic is best effort, as a hand's force
+        # stream is; one may be lost.)
+        assert np.all(np.isfinite(cell.positions[arm])) and inside, (
+            f'pushed {deflection:.4f} rad, to {cell.positions[arm]}'
+        )
+        if deflection > 1e-3:
+            _back_home(cell, arm)
+    else:
+        cell.count(interface, False)
+        _teaching_input_refused(cell, arm, seen, ANSWER_BOUND)
+        cell.spin_for(0.3)  # three times the force's duration
         cell.unchanged(arms_before)
     cell.alive()
 

@@ -73,6 +73,7 @@ from wam_learning_msgs.srv import MoveToJoints
 
 from .core.controller import build_reference
 from .core.rollouts import RolloutEngine, RolloutWorker
+from .core.teacher import clipped_force
 from .core.world import ARMS, CellWorld, default_start
 from .driver_emulation import DriverEmulation
 from .physics_process import HandPath, LoopConfig, PhysicsLoop
@@ -463,10 +464,7 @@ class SimBridgeNode(Node):
         if not np.all(np.isfinite(f)):
             self._drop_teaching_input(b, 'non-finite teacher wrench dropped')
             return
-        norm = float(np.linalg.norm(f))
-        if norm > self.max_force:
-            f *= self.max_force / norm
-        self._loop.send('wrench', b, f)
+        self._loop.send('wrench', b, clipped_force(f, self.max_force))
 
     def _go_home(self, b: int, response):
         try:

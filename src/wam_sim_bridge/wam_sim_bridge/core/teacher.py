@@ -68,3 +68,20 @@ def start_configurations(path: MirrorPath, q_seed: np.ndarray) -> np.ndarray:
     if not kin.within_limits(q_right):
         raise ValueError('the mirrored start pose of the right arm violates its joint limits')
     return np.stack([ik.q, q_right])
+
+
+def clipped_force(force: np.ndarray, max_norm: float) -> np.ndarray:
+    """``force`` scaled down to ``max_norm`` if its norm is over it; finite ``force`` gives a finite result.
+
+    The norm is taken of the force divided by its largest component, so a force whose norm overflows
+    (components near 1e308) is still a push of ``max_norm`` in its direction, not of zero.
+    """
+    force = np.asarray(force, float)
+    largest = float(np.max(np.abs(force)))
+    if largest == 0.0:
+        return force
+    direction = force / largest
+    length = float(np.linalg.norm(direction))
+    if largest * length <= max_norm:
+        return force
+    return direction * (max_norm / length)
