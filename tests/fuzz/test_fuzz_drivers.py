@@ -89,6 +89,17 @@ class DriverCell:
                 return {arm: self.positions[arm].copy() for arm in ARMS}
             assert time.monotonic() < deadline, 'an arm did not settle'
 
+    def reach(self, arm: str, goal: np.ndarray, tolerance: float, end: float, timeout: float) -> None:
+        """``arm`` within ``tolerance`` of ``goal`` once its stamps pass ``end``, the motion's end (sim time).
+
+        A goal near the start is within the tolerance from the first instant: without the end, the next
+        example would start while the motion still runs (a randomized run saw the other arm move 2.5 mrad
+        during a refused request).
+        """
+        off = lambda: float(np.max(np.abs(self.positions[arm] - goal)))  # noqa: E731
+        reached = self.wait_until(lambda: self.stamps[arm] >= end and off() < tolerance, timeout)
+        assert reached, f'{arm} {off():.4f} rad from {np.round(goal, 4).tolist()}; rejections {self.rejections[-3:]}'
+
     def moved(self, before: dict) -> float:
         return max(float(np.max(np.abs(self.positions[arm] - before[arm]))) for arm in ARMS)
 
@@ -246,13 +257,12 @@ def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
     clear = valid and _clear(arm, before, np.asarray(target))
     # Barrett's joint move answers when the move has ended (the bridge moves at half the limits).
     duration = min_jerk_duration(before[arm], np.asarray(target), 0.5) if valid else 0.0
+    sent = cell.stamps[arm]
     response, _ = cell.call(cell.joint_move[arm], MoveToJoints.Request(positions=target), ANSWER_BOUND + 3 * duration)
     cell.count(f'{cell.name}: {arm}/wam/joint_move', response.success)
     assert response.success == clear, response.message
-    valid = clear
-    if valid:
-        goal = np.clip(target, JOINT_LOWER, JOINT_UPPER)
-        assert cell.wait_until(lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01, 20.0), response.message
+    if clear:
+        cell.reach(arm, np.clip(target, JOINT_LOWER, JOINT_UPPER), 0.01, sent + duration, 20.0)
     else:
         assert response.message
         cell.spin_for(0.3)
@@ -345,9 +355,8 @@ def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate)
 
 
 def _arrive(cell: DriverCell, arm: str, goal: np.ndarray, duration: float, seen: int) -> None:
-    """The arm reaches ``goal`` within the move's ``duration`` and 10 s more, nothing refused since ``seen``."""
-    arrived = lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.01  # noqa: E731
-    assert cell.wait_until(arrived, duration + 10.0), (cell.positions[arm] - goal, cell.rejections[seen:])
+    """The arm, sent now on a move of ``duration``, reaches ``goal``; nothing refused since ``seen``."""
+    cell.reach(arm, goal, 0.01, cell.stamps[arm] + duration, duration + 10.0)
     assert len(cell.rejections) == seen, cell.rejections[seen:]
 
 
@@ -438,10 +447,11 @@ def test_adapter_joint_trajectory(driver_cell, arm, kind, offsets):
     goal = _near_home(offsets * 0.5)
     seen = len(cell.rejections)
     command = _adapter_command(kind, before[arm], goal)
+    sent = cell.stamps[arm]
     cell.trajectories[arm].publish(command)
     interface = f'{cell.name}: {arm}/wam/joint_trajectory'
     if kind == 'valid':
-        assert cell.wait_until(lambda: np.max(np.abs(cell.positions[arm] - goal)) < 0.02, 10.0), cell.rejections[seen:]
+        cell.reach(arm, goal, 0.02, sent + 0.8, 10.0)  # _adapter_command's moves take 0.8 s
         assert len(cell.rejections) == seen, cell.rejections[seen:]
     elif kind != 'stop':
         bound = ANSWER_BOUND + PER_POINT * len(command.points)
