@@ -841,9 +841,10 @@ def test_teacher_wrench(cell, arm, force, bad):
             inside &= bool(
                 np.all((cell.positions[arm] > JOINT_LOWER - 0.05) & (cell.positions[arm] < JOINT_UPPER + 0.05))
             )
-        # 300 N for 0.1 s pushes a holding arm by up to a radian or two, inside its limits; unclipped, 1e308 N
-        # would wreck the physics. (No lower bound: the wrench topic is best effort, as a hand's force
-        # stream is; one may be lost.)
+        # 300 N for 0.1 s swings a holding arm's joints by up to 4.8 rad (measured on the physics alone over
+        # the 26 directions; pushed up, the arm goes over and the hold cannot lift it back: go_home does),
+        # inside its limits; unclipped, 1e308 N would wreck the physics. (No lower bound: the wrench topic
+        # is best effort, as a hand's force stream is; one may be lost.)
         assert np.all(np.isfinite(cell.positions[arm])) and inside, (
             f'pushed {deflection:.4f} rad, to {cell.positions[arm]}'
         )

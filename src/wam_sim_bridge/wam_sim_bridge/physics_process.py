@@ -44,6 +44,7 @@ from wam_cell_description.ros.conversions import fill_joint_state, fill_pose, st
 from wam_cell_description.ros.qos import state_qos as cell_state_qos
 
 from .core.controller import ArmController
+from .core.teacher import clipped_force
 from .core.world import CellWorld
 
 # Layout of the shared state block: a sequence counter, per arm its joint positions (7), then per
@@ -312,8 +313,7 @@ class _Loop:
     def _hand_force(self, b: int, target: np.ndarray, target_velocity: np.ndarray) -> np.ndarray:
         x, v = self.world.flange_motion(b)
         f = self.config.hand_stiffness * (target - x) + self.config.hand_damping * (target_velocity - v)
-        norm = float(np.linalg.norm(f))
-        return f * (self.config.max_force / norm) if norm > self.config.max_force else f
+        return clipped_force(f, self.config.max_force)
 
     # --- the loop ----------------------------------------------------------------------
 
