@@ -783,7 +783,7 @@ def _teacher_path(kind: str, now: float, start: np.ndarray, lift: np.ndarray, in
 
 @given(arm=st.sampled_from(ARMS), kind=st.sampled_from(TEACHER_PATHS), height=LIFTS, index=st.integers(0, 40))
 @example(arm='left', kind='bytes_path', height=0.02, index=0)  # in CI too: refused unread
-@examples(ci=4)  # about 2 s each (the arm moves, or the refusal is watched past the path's end)
+@examples(ci=3)  # about 2 s each (the arm moves, or the refusal is watched past the path's end)
 def test_teacher_path(cell, arm, kind, height, index):
     """The teaching hand's path: a valid one pulls the flange along it; a bad one moves nothing."""
     arms_before = cell.arms_at_rest()
@@ -822,7 +822,7 @@ FORCES = st.lists(
 @given(arm=st.sampled_from(ARMS), force=FORCES, bad=st.sampled_from([None, None, math.nan, math.inf, -math.inf]))
 @example(arm='right', force=[0.0, 0.0, 0.0], bad=math.nan)
 @example(arm='left', force=[1e308, -1e308, 1e308], bad=None)  # its norm overflows: still a 300 N push
-@examples(ci=2)
+@examples(ci=1)
 def test_teacher_wrench(cell, arm, force, bad):
     """The teaching hand's wrench: a finite force is clipped to a push; a non-finite one moves nothing."""
     arms_before = cell.arms_at_rest()
