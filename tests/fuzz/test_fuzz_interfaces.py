@@ -821,7 +821,7 @@ FORCES = st.lists(
 
 @given(arm=st.sampled_from(ARMS), force=FORCES, bad=st.sampled_from([None, None, math.nan, math.inf, -math.inf]))
 @example(arm='right', force=[0.0, 0.0, 0.0], bad=math.nan)
-@example(arm='left', force=[1e308, -1e308, 1e308], bad=None)  # its norm overflows: still a 300 N push
+@example(arm='left', force=[1e308, -1e308, 1e308], bad=None)  # its norm overflows: still a full push
 @examples(ci=1)
 def test_teacher_wrench(cell, arm, force, bad):
     """The teaching hand's wrench: a finite force is clipped to a push; a non-finite one moves nothing."""
@@ -841,10 +841,10 @@ def test_teacher_wrench(cell, arm, force, bad):
             inside &= bool(
                 np.all((cell.positions[arm] > JOINT_LOWER - 0.05) & (cell.positions[arm] < JOINT_UPPER + 0.05))
             )
-        # 300 N for 0.1 s swings a holding arm's joints by up to 4.8 rad (measured on the physics alone over
-        # the 26 directions; pushed up, the arm goes over and the hold cannot lift it back: go_home does),
-        # inside its limits; unclipped, 1e308 N would wreck the physics. (No lower bound: the wrench topic
-        # is best effort, as a hand's force stream is; one may be lost.)
+        # 100 N for 0.1 s swings a holding arm's joints by up to 2.5 rad from the start pose, inside its
+        # limits, and the hold brings it back (the physics alone, the 26 directions); unclipped, 1e308 N
+        # would wreck the physics. (No lower bound: the wrench topic is best effort, as a hand's force
+        # stream is; one may be lost.)
         assert np.all(np.isfinite(cell.positions[arm])) and inside, (
             f'pushed {deflection:.4f} rad, to {cell.positions[arm]}'
         )

@@ -19,6 +19,6 @@ sim_bridge:
     start_tolerance: 0.05        # rad: max first-point distance from the measured pose (docs/design.md §11)
     home_speed_fraction: 0.5     # go_home peak joint speed as a fraction of the velocity limits
     teacher_force_timeout: 0.1   # s of sim time a teacher_wrench message stays applied
-    teacher_max_force: 300.0     # N: teacher forces are clipped to this magnitude
+    teacher_max_force: 100.0     # N: teacher forces are clipped to this magnitude
     rollout_worker_process: true # batch rollouts in a child process (keeps the live loop at rate)
     rollout_timeout: 600.0       # s: an execute_rollouts batch taking longer fails

@@ -180,7 +180,7 @@ class SimBridgeNode(Node):
             )
         )
         self.max_force = float(
-            p('teacher_max_force', 300.0, 'teacher force norm is clipped to this (N)', low=0.0, high=2000.0)
+            p('teacher_max_force', 100.0, 'teacher force norm is clipped to this (N)', low=0.0, high=2000.0)
         )
         hand_stiffness = float(
             p('teacher_stiffness', 1000.0, 'teaching hand spring toward teacher_path (N/m)', low=0.0, high=1e5)
