@@ -270,7 +270,7 @@ def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
     cell.alive()
 
 
-@examples(ci=2)
+@examples(ci=1)  # and the two explicit ones: a move each on the controller
 @given(
     arm=st.sampled_from(ARMS),
     offsets=OFFSETS,

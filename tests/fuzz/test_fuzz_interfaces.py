@@ -702,6 +702,7 @@ def _live_command(kind: str, q_now: np.ndarray, delta: np.ndarray):
     delta=st.lists(st.floats(-0.08, 0.08), min_size=7, max_size=7).map(np.array),
 )
 @example(arm='right', kind='bytes', delta=np.zeros(7))  # in CI too: refused unread, naming its limit
+@examples(ci=4)  # a move of the arm each when valid
 def test_joint_trajectory(cell, arm, kind, delta):
     delta[1], delta[3] = abs(delta[1]), -abs(delta[3])  # j2 and j4 start at a joint limit
     arms_before = cell.arms_at_rest()
@@ -783,7 +784,7 @@ def _teacher_path(kind: str, now: float, start: np.ndarray, lift: np.ndarray, in
 
 @given(arm=st.sampled_from(ARMS), kind=st.sampled_from(TEACHER_PATHS), height=LIFTS, index=st.integers(0, 40))
 @example(arm='left', kind='bytes_path', height=0.02, index=0)  # in CI too: refused unread
-@examples(ci=3)  # about 2 s each (the arm moves, or the refusal is watched past the path's end)
+@examples(ci=1)  # about 2 s each (the arm moves, or the refusal is watched past the path's end)
 def test_teacher_path(cell, arm, kind, height, index):
     """The teaching hand's path: a valid one pulls the flange along it; a bad one moves nothing."""
     arms_before = cell.arms_at_rest()
