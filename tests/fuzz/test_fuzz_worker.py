@@ -31,6 +31,27 @@ class Worker:
 
     def ask(self, request, bound: float):
         """(response, seconds) of a request that must be answered within ``bound``."""
+        response, took = self._try(request, bound)
+        if response is None:
+            pytest.fail(f'{SERVICE}: no answer within {bound:g} s to {str(request)[:600]}')
+        return response, took
+
+    def wait_answering(self, timeout: float) -> bool:
+        """Whether a refused request comes back within ``timeout``: readiness is an answer.
+
+        As in CellClient.wait_answering: a discovered server's reply writer can match this client later,
+        and a reply sent before that is lost (a fresh clone's first example waited 60 s so; the worker
+        logged "failed to send response").
+        """
+        import time
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self._try(ExecuteRollouts.Request(), 1.0)[0] is not None:  # refused: no rollouts
+                return True
+        return False
+
+    def _try(self, request, bound: float):
         import time
 
         started = time.monotonic()
@@ -39,7 +60,7 @@ class Worker:
             self.executor.spin_once(timeout_sec=0.02)
         if not future.done():
             self.client.remove_pending_request(future)
-            pytest.fail(f'{SERVICE}: no answer within {bound:g} s to {str(request)[:600]}')
+            return None, bound
         return future.result(), time.monotonic() - started
 
     def alive(self) -> None:
@@ -61,6 +82,7 @@ def worker(tmp_path_factory):
     fuzz = Worker(node, executor, proc, group)
     try:
         assert fuzz.client.wait_for_service(timeout_sec=60.0), group.log(proc)
+        assert fuzz.wait_answering(60.0), group.log(proc)
         yield fuzz
         fuzz.alive()
     finally:
