@@ -546,7 +546,15 @@ RECORD_PATHS = [
     'proc',
     'long',
     'nul',
+    'named',
+    'named',
 ]
+VALID_RECORD_PATHS = ('default', 'new', 'nested', 'nul', 'named')
+# A file name of any characters but '/' and NUL, at most 160 bytes in UTF-8: always a new file's name.
+FILE_STEMS = st.text(
+    st.characters(codec='utf-8', min_codepoint=1, exclude_categories=['Cs'], exclude_characters='/'), max_size=40
+)
+PUBLISHED = sorted(set(STATE_TOPICS.values()) | set(driver.topics(driver.POSE).values()))
 TOPIC_SETS = [
     [],
     [STATE_TOPICS['left']],
@@ -560,10 +568,19 @@ TOPIC_SETS = [
 ]
 
 
-@given(path=st.sampled_from(RECORD_PATHS), topics=st.sampled_from(TOPIC_SETS))
-def test_start_and_stop_recording(cell, path, topics):
+RECORD_TOPICS = st.one_of(
+    st.sampled_from(TOPIC_SETS),
+    st.lists(st.sampled_from(PUBLISHED), min_size=1, max_size=4),
+    st.lists(st.one_of(st.sampled_from(PUBLISHED), TEXT), min_size=1, max_size=4),
+)
+
+
+@given(path=st.sampled_from(RECORD_PATHS), stem=FILE_STEMS, topics=RECORD_TOPICS)
+def test_start_and_stop_recording(cell, path, stem, topics):
+    """A new file of the published topics is recorded; any other request is refused and changes nothing."""
     n = next(cell.fresh)
     special = {
+        'named': str(cell.root / 'recordings_fuzz' / f'named_{n}_{stem}.mcap'),
         'default': '',
         'new': str(cell.root / 'recordings_fuzz' / f'new_{n}.mcap'),
         'nested': str(cell.root / 'recordings_fuzz' / f'deep_{n}' / 'a' / 'b.mcap'),
@@ -577,13 +594,18 @@ def test_start_and_stop_recording(cell, path, topics):
     cell.count('recorder/start', response.success)
     stop, _ = cell.ask('stop', Trigger.Request(), ANSWER_BOUND)
     cell.count('recorder/stop', stop.success)
+    if path in VALID_RECORD_PATHS and set(topics) <= set(PUBLISHED) and len(topics) <= 64:
+        assert response.success, f'{resolved!r} {topics}: {response.message}'
     if response.success:
         assert stop.success, stop.message
-        assert path in ('default', 'new', 'nested', 'nul'), f'{path} accepted: {response.message}'
-        expected = set(topics) if topics else set(STATE_TOPICS.values()) | set(driver.topics(driver.POSE).values())
+        assert path in VALID_RECORD_PATHS, f'{path} accepted: {response.message}'
+        expected = set(topics) if topics else set(PUBLISHED)
         if expected & set(STATE_TOPICS.values()):  # an arm's joint states: the cell as a robot too
             expected |= {'/robot_description', '/tf_static', '/tf'}
         assert set(read_info(response.path).channels) == expected
+        if path != 'default':
+            assert response.path == resolved, (response.path, resolved)
+        Path(response.path).unlink()  # read: kept out of the next examples' snapshots
     else:
         assert response.message and not stop.success
         assert cell.snapshot() == before, f'refused ({response.message}) but files changed'

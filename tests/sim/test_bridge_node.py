@@ -60,6 +60,21 @@ class Client:
         assert wait_until(future.done, timeout, poll=lambda: self.executor.spin_once(timeout_sec=0.01))
         return future.result()
 
+    def wait_answering(self, timeout):
+        """Whether a refused request (no rollouts) comes back within ``timeout``: readiness is an answer.
+
+        A discovered server's reply writer can match this client later, and a reply sent before that is
+        lost (the worker fuzz's first request so waited 60 s in a fresh clone).
+        """
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            future = self.rollouts.call_async(ExecuteRollouts.Request(sample_dt=0.01))
+            poll = lambda: self.executor.spin_once(timeout_sec=0.01)  # noqa: E731
+            if wait_until(future.done, min(2.0, max(0.0, deadline - time.monotonic())), poll=poll):
+                return True
+            self.rollouts.remove_pending_request(future)
+        return False
+
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()
@@ -84,6 +99,7 @@ def bridge(tmp_path_factory):
             30.0,
             poll=lambda: client.executor.spin_once(timeout_sec=0.05),
         ), group.log(proc)
+        assert client.rollouts.wait_for_service(timeout_sec=30.0) and client.wait_answering(30.0), group.log(proc)
         yield group, proc, client
     finally:
         client.close()
@@ -176,7 +192,6 @@ def _rollout(q_left, duration=1.0):
 
 def test_execute_rollouts_returns_measured_trajectories(bridge):
     _, _, client = bridge
-    assert client.rollouts.wait_for_service(timeout_sec=10.0)
     req = ExecuteRollouts.Request(sample_dt=0.02)
     q = np.array([1.2, 0.5, 0.2, 1.5, 0.1, 0.2, 0.1])
     bad = _rollout(q)
