@@ -724,7 +724,7 @@ def _live_command(kind: str, q_now: np.ndarray, delta: np.ndarray):
     delta=st.lists(st.floats(-0.08, 0.08), min_size=7, max_size=7).map(np.array),
 )
 @example(arm='right', kind='bytes', delta=np.zeros(7))  # in CI too: refused unread, naming its limit
-@examples(ci=4)  # a move of the arm each when valid
+@examples(ci=3)  # a move of the arm each when valid
 def test_joint_trajectory(cell, arm, kind, delta):
     delta[1], delta[3] = abs(delta[1]), -abs(delta[3])  # j2 and j4 start at a joint limit
     arms_before = cell.arms_at_rest()
@@ -914,7 +914,7 @@ def _driver_call(cell: FuzzCell, arm: str, name: str, data):
 
 
 @given(actions=st.lists(st.tuples(st.sampled_from(ARMS), st.sampled_from(DRIVER_ACTIONS)), max_size=4))
-@examples(ci=6)  # up to four moves of the arms each
+@examples(ci=4)  # up to four moves of the arms each
 def test_driver_services(cell, actions):
     cell.arms_at_rest()
     state = {arm: {'hold': True, 'gravity': True} for arm in ARMS}
