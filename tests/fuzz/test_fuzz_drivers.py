@@ -279,8 +279,8 @@ def test_adapter_joint_move(driver_cell, arm, offsets, replace, value, length):
     length=st.sampled_from([7, 7, 0, 6, 14]),
     rate=st.sampled_from([None, 0.0, -1.0, math.nan, math.inf, 0.5]),
 )
-@example(arm='left', offsets=np.zeros(7), replace=6, value=3.0, length=7, rate=None)  # a joint at its limit
-@example(arm='left', offsets=np.zeros(7), replace=3, value=0.0, length=7, rate=None)  # the elbow straight: contact
+@example(arm='left', offsets=np.zeros(7), replace=4, value=1.24, length=7, rate=None)  # a joint at its limit
+@example(arm='left', offsets=np.zeros(7), replace=2, value=2.1, length=7, rate=None)  # the upper arm turned: contact
 def test_driver_command(driver_cell, arm, offsets, replace, value, length, rate):
     """The driver's own command, as a client of the driver would send it.
 

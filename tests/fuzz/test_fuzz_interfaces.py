@@ -946,7 +946,8 @@ def test_a_flood_of_commands_leaves_the_arm_on_the_last_valid_one(cell):
     q_now = cell.arms_at_rest()['left']
     rng = np.random.default_rng(7)
     kinds = [str(k) for k in rng.choice([k for k in LIVE_COMMANDS if k != 'many'], 999)]
-    commands = [_live_command(kind, q_now, np.zeros(7))[0] for kind in kinds]
+    built = {kind: _live_command(kind, q_now, np.zeros(7))[0] for kind in set(kinds)}  # one 16 MB 'bytes' message
+    commands = [built[kind] for kind in kinds]
     last, target = _live_command('valid', q_now, np.array([0.06, 0.06, -0.06, -0.06, 0.06, 0.06, 0.06]))
     started = time.monotonic()
     for command in commands + [last]:
