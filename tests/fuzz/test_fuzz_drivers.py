@@ -360,6 +360,15 @@ def _arrive(cell: DriverCell, arm: str, goal: np.ndarray, duration: float, seen:
     assert len(cell.rejections) == seen, cell.rejections[seen:]
 
 
+def test_the_explicit_goals_are_the_kinds_they_stand_for():
+    """The two explicit controller goals of test_driver_command: one clear of contact, one not (the model's)."""
+    home = {arm: _near_home(np.zeros(7)) for arm in ARMS}
+    at_limit = np.asarray(_fuzzed(home['left'], 4, 1.24, 7))
+    turned = np.asarray(_fuzzed(home['left'], 2, 2.1, 7))
+    assert at_limit[4] == JOINT_UPPER[4] and _valid(list(at_limit)) and _clear('left', home, at_limit)
+    assert _valid(list(turned)) and not _clear('left', home, turned)
+
+
 def test_a_driver_command_over_max_message_bytes_is_refused_unread(driver_cell):
     """Each driver's own command topic, on each arm: a message over the bound is refused, naming it."""
     cell = driver_cell

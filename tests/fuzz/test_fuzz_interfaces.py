@@ -594,12 +594,13 @@ def test_start_and_stop_recording(cell, path, stem, topics):
     cell.count('recorder/start', response.success)
     stop, _ = cell.ask('stop', Trigger.Request(), ANSWER_BOUND)
     cell.count('recorder/stop', stop.success)
-    if path in VALID_RECORD_PATHS and set(topics) <= set(PUBLISHED) and len(topics) <= 64:
+    if path in VALID_RECORD_PATHS and set(topics) <= set(PUBLISHED):
         assert response.success, f'{resolved!r} {topics}: {response.message}'
     if response.success:
         assert stop.success, stop.message
         assert path in VALID_RECORD_PATHS, f'{path} accepted: {response.message}'
-        expected = set(topics) if topics else set(PUBLISHED)
+        # As the recorder names them: generated text such as 'rosout' is a topic every node publishes.
+        expected = {cell.node.resolve_topic_name(t.strip()) for t in topics} if topics else set(PUBLISHED)
         if expected & set(STATE_TOPICS.values()):  # an arm's joint states: the cell as a robot too
             expected |= {'/robot_description', '/tf_static', '/tf'}
         assert set(read_info(response.path).channels) == expected
