@@ -8,13 +8,16 @@ request afterwards still executes.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from fuzz_settings import ANSWER_BOUND, PER_POINT
 from hypothesis import given
-from ros_harness import ProcessGroup
+from ros_harness import ProcessGroup, wait_until
 from test_fuzz_interfaces import WORK_BOUND, _arm_command, rollout_requests
 
+from wam_bringup.cell_client import wait_answered
 from wam_cell_description.kinematics import ARMS
 from wam_learning_msgs.msg import BimanualTrajectory
 from wam_learning_msgs.srv import ExecuteRollouts
@@ -37,28 +40,16 @@ class Worker:
         return response, took
 
     def wait_answering(self, timeout: float) -> bool:
-        """Whether a refused request comes back within ``timeout``: readiness is an answer.
+        """Whether a refused request (no rollouts) comes back within ``timeout``: readiness is an answer."""
+        return wait_answered(self.client, ExecuteRollouts.Request, timeout, self._wait_until)
 
-        As in CellClient.wait_answering: a discovered server's reply writer can match this client later,
-        and a reply sent before that is lost (a fresh clone's first example waited 60 s so; the worker
-        logged "failed to send response").
-        """
-        import time
-
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self._try(ExecuteRollouts.Request(), 1.0)[0] is not None:  # refused: no rollouts
-                return True
-        return False
+    def _wait_until(self, predicate, timeout: float) -> bool:
+        return wait_until(predicate, timeout, poll=lambda: self.executor.spin_once(timeout_sec=0.02))
 
     def _try(self, request, bound: float):
-        import time
-
         started = time.monotonic()
         future = self.client.call_async(request)
-        while not future.done() and time.monotonic() - started < bound:
-            self.executor.spin_once(timeout_sec=0.02)
-        if not future.done():
+        if not self._wait_until(future.done, bound):
             self.client.remove_pending_request(future)
             return None, bound
         return future.result(), time.monotonic() - started
@@ -81,7 +72,6 @@ def worker(tmp_path_factory):
     executor.add_node(node)
     fuzz = Worker(node, executor, proc, group)
     try:
-        assert fuzz.client.wait_for_service(timeout_sec=60.0), group.log(proc)
         assert fuzz.wait_answering(60.0), group.log(proc)
         yield fuzz
         fuzz.alive()

@@ -1,5 +1,6 @@
 """The sim_bridge node as a process: rate, command rejection (docs/design.md §11), rollouts service, shutdown."""
 
+import functools
 import signal
 import time
 
@@ -14,6 +15,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
+from wam_bringup.cell_client import wait_answered  # noqa: E402
 from wam_cell_description import kinematics as kin  # noqa: E402
 from wam_learning_msgs.msg import BimanualTrajectory  # noqa: E402
 from wam_learning_msgs.srv import ExecuteRollouts  # noqa: E402
@@ -60,21 +62,6 @@ class Client:
         assert wait_until(future.done, timeout, poll=lambda: self.executor.spin_once(timeout_sec=0.01))
         return future.result()
 
-    def wait_answering(self, timeout):
-        """Whether a refused request (no rollouts) comes back within ``timeout``: readiness is an answer.
-
-        A discovered server's reply writer can match this client later, and a reply sent before that is
-        lost (the worker fuzz's first request so waited 60 s in a fresh clone).
-        """
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            future = self.rollouts.call_async(ExecuteRollouts.Request(sample_dt=0.01))
-            poll = lambda: self.executor.spin_once(timeout_sec=0.01)  # noqa: E731
-            if wait_until(future.done, min(2.0, max(0.0, deadline - time.monotonic())), poll=poll):
-                return True
-            self.rollouts.remove_pending_request(future)
-        return False
-
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()
@@ -99,7 +86,10 @@ def bridge(tmp_path_factory):
             30.0,
             poll=lambda: client.executor.spin_once(timeout_sec=0.05),
         ), group.log(proc)
-        assert client.rollouts.wait_for_service(timeout_sec=30.0) and client.wait_answering(30.0), group.log(proc)
+        poll = lambda: client.executor.spin_once(timeout_sec=0.01)  # noqa: E731
+        # Readiness is an answer (a reply sent before the server's writer matches this client is lost).
+        refused = functools.partial(ExecuteRollouts.Request, sample_dt=0.01)  # no rollouts
+        assert wait_answered(client.rollouts, refused, 30.0, lambda p, t: wait_until(p, t, poll=poll)), group.log(proc)
         yield group, proc, client
     finally:
         client.close()

@@ -14,8 +14,8 @@ Used by ``make demo`` and the tests (as a robot-learning script would use it)::
 
 Readiness is an answer, not a discovered server: ``service_is_ready()`` sees the server's request
 reader, but its reply writer can match this client later and a reply sent before that is lost. So
-:meth:`CellClient.wait_answering` sends each service a request it refuses (changing nothing) until one
-comes back.
+:func:`wait_answered` (and :meth:`CellClient.wait_answering`, for the cell's services) sends a
+request the server refuses (changing nothing) until one comes back.
 """
 
 from __future__ import annotations
@@ -52,6 +52,28 @@ SERVICES: dict[str, tuple[type, str, Callable[[], Any]]] = {
     'status': (GetEpisodeStatus, '/learner/get_status', lambda: GetEpisodeStatus.Request(episode_id=NO_EPISODE)),
     'rollouts': (ExecuteRollouts, '/sim_bridge/execute_rollouts', ExecuteRollouts.Request),
 }
+
+
+def wait_answered(
+    client: Any,
+    refused_request: Callable[[], Any],
+    timeout: float,
+    wait_until: Callable[[Callable[[], bool], float], bool],
+) -> bool:
+    """True once ``client``'s server has answered a ``refused_request()`` within timeout (s).
+
+    ``wait_until(predicate, seconds)`` spins the client's node; a request unanswered for 2 s is
+    withdrawn and sent again (its reply may have gone to a writer not yet matched).
+    """
+    deadline = time.monotonic() + timeout
+    if not wait_until(client.service_is_ready, timeout):
+        return False
+    while (remaining := deadline - time.monotonic()) > 0.0:
+        future = client.call_async(refused_request())
+        if wait_until(future.done, min(2.0, remaining)):
+            return True
+        client.remove_pending_request(future)
+    return False
 
 
 class CellClient:
@@ -99,19 +121,10 @@ class CellClient:
     def wait_answering(self, kinds: Iterable[str], timeout: float) -> bool:
         """True once each named service has answered one refused request, all within timeout (s)."""
         deadline = time.monotonic() + timeout
-        for kind in kinds:
-            client = self.clients[kind]
-            if not self.wait_until(client.service_is_ready, deadline - time.monotonic()):
-                return False
-            while True:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0.0:
-                    return False
-                future = client.call_async(SERVICES[kind][2]())
-                if self.wait_until(future.done, min(2.0, remaining)):
-                    break
-                client.remove_pending_request(future)
-        return True
+        return all(
+            wait_answered(self.clients[kind], SERVICES[kind][2], deadline - time.monotonic(), self.wait_until)
+            for kind in kinds
+        )
 
     def call(self, kind: str, timeout: float = 60.0, alive: Callable[[], bool] = lambda: True, **fields) -> Any:
         """Send a request built from fields and return the response; TimeoutError when none comes."""
