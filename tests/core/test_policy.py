@@ -109,10 +109,17 @@ def test_weighted_gaussian_matches_formula():
 
 def test_weighted_gaussian_repairs_rank_deficient_covariance():
     x = np.random.default_rng(8).normal(size=(3, 6))  # rank <= 2 covariance in 6-D
+    raw = np.linalg.eigvalsh(weighted_gaussian(x, np.ones(3), repair=False)[1])
     _, cov = weighted_gaussian(x, np.ones(3), min_eigenvalue=1e-6)
     vals = np.linalg.eigvalsh(cov)
-    assert vals.min() >= 1e-6 * (1 - 1e-9)
+    # Rebuilding V max(λ, m) Vᵀ and taking its eigenvalues again are each exact only to a few ulps of
+    # the largest eigenvalue (the rounding differs between CPUs), so the floor holds to that.
+    rounding = 10 * cov.shape[0] * np.finfo(float).eps * vals.max()
+    assert raw.min() < 1e-6 - rounding
+    assert vals.min() >= 1e-6 - rounding
+    np.testing.assert_allclose(vals[-2:], raw[-2:], rtol=1e-12)  # the two it kept
     np.testing.assert_allclose(cov, cov.T)
+    np.linalg.cholesky(cov)
 
 
 def test_update_unchanged_with_fewer_than_two_valid_rollouts():

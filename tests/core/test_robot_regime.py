@@ -163,30 +163,36 @@ def test_variants_are_deterministic_distinct_and_within_reach(family):
 
 
 # Orderings the robot-regime benchmark measures (docs/design.md §12.2), asserted with a margin on
-# report variants 0-2, seed 0, at the tuned sigma0^2 of benchmarks/results/families_tuning.json.
+# report variants 0-2 at the tuned sigma0^2 of benchmarks/results/families_tuning.json. A single
+# episode's final reward follows the rounding of the CPU and BLAS it runs on (§5: deterministic for a
+# seed on one machine), and one seed's gap ranged over -3 %..14 % of the demonstration's reward between
+# seeds, so the orderings are asserted on the mean over variants 0-2 x seeds 0-3.
+
+ORDERING_RUNS = [(variant_seed, seed) for variant_seed in range(3) for seed in range(4)]
 
 
-def _final_and_demo(family: str, variant_seed: int, **fields) -> tuple[float, float]:
-    v = variant(family, variant_seed)
-    episode = Episode(EpisodeConfig(**v.config_fields(), regime='robot', **fields))
-    episode.run()
-    return episode.records[-1].mean_reward, episode.demo_reward
+def _mean_gain(family: str, better: dict, baseline: dict) -> float:
+    """Mean over ORDERING_RUNS of (final reward with `better` - with `baseline`) / |demonstration's reward|."""
+    gains = []
+    for variant_seed, seed in ORDERING_RUNS:
+        fields = dict(variant(family, variant_seed).config_fields(), regime='robot', seed=seed)
+        ours, theirs = (Episode(EpisodeConfig(**fields, **extra)) for extra in (better, baseline))
+        ours.run()
+        theirs.run()
+        gains.append((ours.records[-1].mean_reward - theirs.records[-1].mean_reward) / abs(ours.demo_reward))
+    return float(np.mean(gains))
 
 
-@pytest.mark.parametrize('variant_seed', [0, 1, 2])
-def test_covariance_shrinkage_keeps_reps_learning_on_few_rollouts(variant_seed):
-    shrunk, demo = _final_and_demo('via_point', variant_seed, sigma0_sq=300.0)
-    weighted_only, _ = _final_and_demo('via_point', variant_seed, sigma0_sq=300.0, covariance_shrinkage=0.0)
-    # at least a quarter of the demonstration's shortfall better (measured: 0.40-0.55)
-    assert shrunk - weighted_only > 0.25 * abs(demo), (shrunk, weighted_only, demo)
+def test_covariance_shrinkage_keeps_reps_learning_on_few_rollouts():
+    gain = _mean_gain('via_point', dict(sigma0_sq=300.0), dict(sigma0_sq=300.0, covariance_shrinkage=0.0))
+    # at least a quarter of the demonstration's shortfall better (measured: 0.41-0.46 per variant)
+    assert gain > 0.25, gain
 
 
-@pytest.mark.parametrize('variant_seed', [0, 1, 2])
-def test_symmetric_learning_beats_no_reduction_on_few_rollouts(variant_seed):
-    symmetric, demo = _final_and_demo('symmetric_via_points', variant_seed, reduction='symmetry', sigma0_sq=30.0)
-    plain, _ = _final_and_demo('symmetric_via_points', variant_seed, sigma0_sq=30.0)
-    # by at least 5 % of the demonstration's reward (measured: 7.5-15 %)
-    assert symmetric - plain > 0.05 * abs(demo), (symmetric, plain, demo)
+def test_symmetric_learning_beats_no_reduction_on_few_rollouts():
+    gain = _mean_gain('symmetric_via_points', dict(reduction='symmetry', sigma0_sq=30.0), dict(sigma0_sq=30.0))
+    # by at least 5 % of the demonstration's reward (measured: 6.7-16 % per variant)
+    assert gain > 0.05, gain
 
 
 def test_records_count_each_updates_own_rollouts_when_the_previous_are_reused():

@@ -394,17 +394,23 @@ def test_a_driver_command_over_max_message_bytes_is_refused_unread(driver_cell):
 CONTROLLER_NAMES = ['left_arm_position_controller', 'right_arm_position_controller', 'bogus', '', 'x' * 300]
 
 
+@pytest.fixture(scope='module')
+def controller_cell(driver_cell):
+    """The driver cell when it is the ros2_control cell; the tests of its controller skip the others."""
+    if driver_cell.spec.controller is None:
+        pytest.skip('the WAM drivers have no controller manager or controller action')
+    return driver_cell
+
+
 @examples(ci=2)
 @given(
     activate=st.lists(st.sampled_from(CONTROLLER_NAMES), max_size=3),
     deactivate=st.lists(st.sampled_from(CONTROLLER_NAMES), max_size=3),
     strictness=st.sampled_from([0, 1, 2, 2, -1, 2**31 - 1]),
 )
-def test_switch_controller(driver_cell, activate, deactivate, strictness):
+def test_switch_controller(controller_cell, activate, deactivate, strictness):
     """The ros2_control cell's controller switch: unknown names refused under STRICT, else switched."""
-    cell = driver_cell
-    if cell.spec.controller is None:
-        pytest.skip('the WAM drivers have no controller manager')
+    cell = controller_cell
     request = cell.switch.srv_type.Request(
         activate_controllers=activate, deactivate_controllers=deactivate, strictness=strictness
     )
@@ -483,7 +489,7 @@ GOAL_KINDS = ['valid', 'valid', 'cancel', 'names', 'nan', 'outside', 'far', 'fas
 @example(arm='left', kind='cancel', offsets=np.full(7, 0.1))  # every outcome in CI too: canceled,
 @example(arm='right', kind='names', offsets=np.zeros(7))  # rejected,
 @example(arm='left', kind='nan', offsets=np.zeros(7))  # aborted
-def test_controller_action(driver_cell, arm, kind, offsets):
+def test_controller_action(controller_cell, arm, kind, offsets):
     """The ros2_control cell's follow_joint_trajectory: each goal answered, and as the controller would.
 
     A valid goal succeeds at its end, a canceled one holds short of it, another arm's joints are
@@ -491,9 +497,7 @@ def test_controller_action(driver_cell, arm, kind, offsets):
     """
     from action_msgs.msg import GoalStatus
 
-    cell = driver_cell
-    if cell.spec.controller is None:
-        pytest.skip('the WAM drivers have no controller action')
+    cell = controller_cell
     client = cell.action[arm]
     assert cell.wait_until(client.server_is_ready, 10.0)
     before = cell.at_rest()
