@@ -11,8 +11,12 @@ setup:
 build:
 	@bash scripts/build.sh
 
+# The suite waits on sim time more than it computes (half the machine idle in one process): two
+# workers, a test file each at a time (its module fixtures start once), each its own DDS domain.
+TEST_WORKERS ?= $(shell [ "$$(nproc)" -ge 2 ] && echo 2 || echo 1)
+
 test: setup
-	@$(ENV) && bash scripts/run_tests.sh $(PYTEST_ARGS)
+	@$(ENV) && bash scripts/run_tests.sh -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 # The fuzz suite randomized, 2000 examples per interface (make test runs a derandomized share).
 fuzz: setup

@@ -1,4 +1,4 @@
-"""Suite-wide setup: DDS isolated per run, ROS-free imports from src/, shared fixtures."""
+"""Suite-wide setup: DDS isolated per run and per worker, ROS-free imports from src/, shared fixtures."""
 
 import os
 import pathlib
@@ -7,8 +7,11 @@ import sys
 
 import pytest
 
-# DDS isolation must be in the environment before rclpy (or any child process) starts.
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100)))
+# DDS isolation must be in the environment before rclpy (or any child process) starts. The run's
+# domain (1-100) is worker 0's; parallel workers (`make test`: pytest -n) take the next ones.
+_run_domain = int(os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100))))
+_worker = os.environ.get('PYTEST_XDIST_WORKER', 'gw0')  # gw0, gw1, ...
+os.environ['ROS_DOMAIN_ID'] = str(_run_domain + int(_worker.removeprefix('gw')))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
@@ -19,7 +22,23 @@ for package in ('wam_cell_description', 'wam_dmp_node', 'wam_sim_bridge', 'wam_d
     if source not in sys.path:
         sys.path.append(source)
 
+import fuzz_report  # noqa: E402
 from ros_harness import ProcessGroup, resting_spin  # noqa: E402
+
+
+def pytest_sessionfinish(session):
+    """A parallel worker hands its fuzz tally to the controlling process, which prints it."""
+    if hasattr(session.config, 'workeroutput'):
+        session.config.workeroutput['fuzz_counts'] = fuzz_report.tally()
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    fuzz_report.merge(getattr(node, 'workeroutput', {}).get('fuzz_counts', {}))
+
+
+def pytest_terminal_summary(terminalreporter):
+    fuzz_report.write_summary(terminalreporter)
 
 
 @pytest.fixture

@@ -8,12 +8,12 @@ examples per interface. WAM_FUZZ_PROFILE picks one; WAM_FUZZ_EXAMPLES overrides 
 import os
 
 import numpy as np
+from fuzz_report import PROFILE
 from hypothesis import HealthCheck, settings
 
 EXAMPLES = {'ci': 10, 'fuzz': 2000}
 ANSWER_BOUND = 2.0  # s: every request is answered, served or refused, within this ...
 PER_POINT = 5e-4  # ... plus this per trajectory point (the client library converts each before a node sees it)
-PROFILE = os.environ.get('WAM_FUZZ_PROFILE', 'ci')
 if PROFILE not in EXAMPLES:
     raise ValueError(f'WAM_FUZZ_PROFILE must be one of {sorted(EXAMPLES)}, got {PROFILE!r}')
 _common = dict(
