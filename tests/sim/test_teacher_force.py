@@ -20,7 +20,9 @@ def test_a_finite_force_is_clipped_in_its_direction(force, max_norm):
     largest = np.max(np.abs(force))
     norm = np.linalg.norm(clipped)
     assert norm <= max_norm * (1 + 1e-12)
-    if largest > 0 and np.linalg.norm(force / largest) * largest <= max_norm:
+    with np.errstate(over='ignore'):  # a norm past the largest float is inf: over any bound
+        under = largest > 0 and np.linalg.norm(force / largest) * largest <= max_norm
+    if under:
         np.testing.assert_array_equal(clipped, force)  # under the bound: unchanged
     elif largest > 0 and max_norm > 0:
         assert np.isclose(norm, max_norm, rtol=1e-12)  # over it: the bound, in the force's direction
