@@ -304,9 +304,10 @@ def _stopped_short(
     )
 
 
-def _stopped_by(processes, proc, reason: str):
-    seen = processes.log(proc).count(reason)
-    return lambda: processes.log(proc).count(reason) > seen
+def _logged_anew(processes, proc, text: str):
+    """A check of whether ``proc`` has logged ``text`` since this call."""
+    seen = processes.log(proc).count(text)
+    return lambda: processes.log(proc).count(text) > seen
 
 
 def _left_commands(ros_node, spin):
@@ -315,15 +316,24 @@ def _left_commands(ros_node, spin):
     return publisher
 
 
-def _slow_move(publisher, arms: _Arms, spin, logs, duration: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
-    """A slow move of the left joint 1, sent until the arm moves (a first command can be lost to discovery)."""
+def _slow_move(
+    publisher, arms: _Arms, spin, logs, processes, adapter, duration: float = 6.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """A slow move of the left joint 1 through the adapter (``adapter``: the process that runs it).
+
+    Sent again only while the adapter has neither taken it (its log) nor moved the arm: a first command
+    can be refused before the adapter matched its driver. A command sent again after the adapter took
+    the first would start where the arm was and be refused, stopping the motion: under two CPU hogs
+    and another test's cell, the test saw the arm move a second after the adapter had started it.
+    """
     start = arms.latest['left'].copy()
     goal = start.copy()
     goal[0] += 0.6
     q, qd = sampled_min_jerk_move(start, goal, duration, 0.01)
-    for _ in range(10):
+    for _ in range(4):
+        taken = _logged_anew(processes, adapter, f'left: {len(q)} points over')
         publisher.publish(sampled_trajectory_msg(JOINT_NAMES, duration / (len(q) - 1), q, qd))
-        if wait_until(lambda: arms.gap('left', start) > 2e-3, 1.0, spin):
+        if wait_until(lambda: taken() or arms.gap('left', start) > 2e-3, 5.0, spin):
             break
     assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
     return start, goal
@@ -334,8 +344,8 @@ def _safety_stops(ros_node, processes, cell, commander, arms, spin, logs) -> Non
     publisher = _left_commands(ros_node, spin)
 
     # Cancel: an empty trajectory.
-    start, goal = _slow_move(publisher, arms, spin, logs)
-    stopped = _stopped_by(processes, cell, 'motion stopped: an empty trajectory')
+    start, goal = _slow_move(publisher, arms, spin, logs, processes, cell)
+    stopped = _logged_anew(processes, cell, 'motion stopped: an empty trajectory')
     publisher.publish(JointTrajectory(joint_names=list(JOINT_NAMES)))
     _stopped_short(arms, spin, start, goal, stopped, logs)
 
@@ -346,7 +356,7 @@ def _safety_stops(ros_node, processes, cell, commander, arms, spin, logs) -> Non
     commander.stdin.flush()
     assert wait_until(lambda: 'sent' in processes.log(commander), 30.0, spin), processes.log(commander)
     assert wait_until(lambda: arms.gap('left', start) > 0.02, 20.0, spin), logs()
-    stopped = _stopped_by(processes, cell, 'lost its liveliness')
+    stopped = _logged_anew(processes, cell, 'lost its liveliness')
     os.kill(commander.pid, signal.SIGKILL)
     commander.wait(5)
     goal = start.copy()
@@ -393,8 +403,8 @@ def test_silent_joint_states_stop_the_motion(ros_node, processes, interface):
     # The spawned processes of a worker-free bridge: the physics loop and multiprocessing's resource tracker.
     physics = [int(p) for p in children if b'spawn_main' in Path(f'/proc/{p}/cmdline').read_bytes()]
     assert len(physics) == 1, children
-    start, goal = _slow_move(publisher, arms, spin, logs)
-    stopped = _stopped_by(processes, adapter, 'joint_states silent')
+    start, goal = _slow_move(publisher, arms, spin, logs, processes, adapter)
+    stopped = _logged_anew(processes, adapter, 'joint_states silent')
     at_stop = float(np.max(np.abs(arms.latest['left'] - start)) / np.max(np.abs(goal - start)))
     os.kill(physics[0], signal.SIGSTOP)
     try:
