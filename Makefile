@@ -13,7 +13,8 @@ build:
 
 # The suite waits on sim time more than it computes (half the machine idle in one process): two
 # workers, a test file each at a time (its module fixtures start once), each its own DDS domain.
-TEST_WORKERS ?= $(shell [ "$$(nproc)" -ge 2 ] && echo 2 || echo 1)
+# TEST_WORKERS=0 runs it in this process (as on a one-core machine), e.g. with PYTEST_ARGS=--pdb.
+TEST_WORKERS ?= $(shell [ "$$(nproc)" -ge 2 ] && echo 2 || echo 0)
 
 test: setup
 	@$(ENV) && bash scripts/run_tests.sh -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)

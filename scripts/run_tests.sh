@@ -8,6 +8,6 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export MPLBACKEND=Agg
 # Two cores and many processes: threaded BLAS only adds contention (and run-to-run noise).
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}" OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
-echo "run_tests: ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
+echo "run_tests: ROS_DOMAIN_ID=$ROS_DOMAIN_ID (parallel worker k: the k-th next) ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
 cd "$root"
 exec python -m pytest "$@"

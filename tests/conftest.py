@@ -3,15 +3,17 @@
 import os
 import pathlib
 import random
+import re
 import sys
 
 import pytest
 
 # DDS isolation must be in the environment before rclpy (or any child process) starts. The run's
-# domain (1-100) is worker 0's; parallel workers (`make test`: pytest -n) take the next ones.
+# domain is worker 0's; parallel workers (`make test`: pytest -n; gw1, gw2, ... also for a worker
+# restarted after a crash) take the next ones, within the tests' 1-100 (two benchmarks use 101-200).
 _run_domain = int(os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 100))))
-_worker = os.environ.get('PYTEST_XDIST_WORKER', 'gw0')  # gw0, gw1, ...
-os.environ['ROS_DOMAIN_ID'] = str(_run_domain + int(_worker.removeprefix('gw')))
+_worker = int(re.sub(r'\D', '', os.environ.get('PYTEST_XDIST_WORKER', '')) or 0)
+os.environ['ROS_DOMAIN_ID'] = str(_run_domain if _worker == 0 else 1 + (_run_domain - 1 + _worker) % 100)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
@@ -34,7 +36,10 @@ def pytest_sessionfinish(session):
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_testnodedown(node, error):
-    fuzz_report.merge(getattr(node, 'workeroutput', {}).get('fuzz_counts', {}))
+    if hasattr(node, 'workeroutput'):
+        fuzz_report.merge(node.workeroutput.get('fuzz_counts', {}))
+    else:  # the worker died: its tally died with it
+        fuzz_report.LOST.append(node.gateway.id)
 
 
 def pytest_terminal_summary(terminalreporter):

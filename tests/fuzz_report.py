@@ -11,6 +11,7 @@ PROFILE = os.environ.get('WAM_FUZZ_PROFILE', 'ci')
 
 # interface -> outcome ('accepted' / 'refused') -> count.
 COUNTS: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+LOST: list[str] = []  # the parallel workers that died before handing their tally over
 
 
 def count(interface: str, accepted: bool) -> None:
@@ -31,9 +32,11 @@ def merge(counts: dict[str, dict[str, int]]) -> None:
 
 def write_summary(terminalreporter) -> None:
     """One line per interface: how many requests were sent, accepted and refused."""
-    if not COUNTS:
+    if not COUNTS and not LOST:
         return
     terminalreporter.section(f'fuzzed requests (profile {PROFILE})')
+    if LOST:
+        terminalreporter.write_line(f'not counted: the requests of {", ".join(LOST)}, which died')
     for interface, counts in sorted(COUNTS.items()):
         total = sum(counts.values())
         terminalreporter.write_line(

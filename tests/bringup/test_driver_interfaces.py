@@ -330,8 +330,8 @@ def _slow_move(
     goal = start.copy()
     goal[0] += 0.6
     q, qd = sampled_min_jerk_move(start, goal, duration, 0.01)
+    taken = _logged_anew(processes, adapter, f'left: {len(q)} points over')
     for _ in range(4):
-        taken = _logged_anew(processes, adapter, f'left: {len(q)} points over')
         publisher.publish(sampled_trajectory_msg(JOINT_NAMES, duration / (len(q) - 1), q, qd))
         if wait_until(lambda: taken() or arms.gap('left', start) > 2e-3, 5.0, spin):
             break

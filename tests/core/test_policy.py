@@ -117,7 +117,7 @@ def test_weighted_gaussian_repairs_rank_deficient_covariance():
     rounding = 10 * cov.shape[0] * np.finfo(float).eps * vals.max()
     assert raw.min() < 1e-6 - rounding
     assert vals.min() >= 1e-6 - rounding
-    np.testing.assert_allclose(vals[-2:], raw[-2:], rtol=1e-12)  # the two it kept
+    np.testing.assert_allclose(vals[-2:], raw[-2:], rtol=0.0, atol=rounding)  # the two it kept
     np.testing.assert_allclose(cov, cov.T)
     np.linalg.cholesky(cov)
 

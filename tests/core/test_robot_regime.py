@@ -165,14 +165,16 @@ def test_variants_are_deterministic_distinct_and_within_reach(family):
 # Orderings the robot-regime benchmark measures (docs/design.md §12.2), asserted with a margin on
 # report variants 0-2 at the tuned sigma0^2 of benchmarks/results/families_tuning.json. A single
 # episode's final reward follows the rounding of the CPU and BLAS it runs on (§5: deterministic for a
-# seed on one machine), and one seed's gap ranged over -3 %..14 % of the demonstration's reward between
-# seeds, so the orderings are asserted on the mean over variants 0-2 x seeds 0-3.
+# seed on one machine): on one CPU, one seed's symmetric gain ranged over 1.6-19 % of the
+# demonstration's reward between seeds and variants, so the orderings are asserted on the mean over
+# variants 0-2 x seeds 0-3 (its figures below: at one BLAS thread, and the range over three BLAS kernels
+# and two thread counts).
 
 ORDERING_RUNS = [(variant_seed, seed) for variant_seed in range(3) for seed in range(4)]
 
 
-def _mean_gain(family: str, better: dict, baseline: dict) -> float:
-    """Mean over ORDERING_RUNS of (final reward with `better` - with `baseline`) / |demonstration's reward|."""
+def _gains(family: str, better: dict, baseline: dict) -> list[float]:
+    """Per run of ORDERING_RUNS: (final reward with `better` - with `baseline`) / |demonstration's reward|."""
     gains = []
     for variant_seed, seed in ORDERING_RUNS:
         fields = dict(variant(family, variant_seed).config_fields(), regime='robot', seed=seed)
@@ -180,19 +182,19 @@ def _mean_gain(family: str, better: dict, baseline: dict) -> float:
         ours.run()
         theirs.run()
         gains.append((ours.records[-1].mean_reward - theirs.records[-1].mean_reward) / abs(ours.demo_reward))
-    return float(np.mean(gains))
+    return gains
 
 
 def test_covariance_shrinkage_keeps_reps_learning_on_few_rollouts():
-    gain = _mean_gain('via_point', dict(sigma0_sq=300.0), dict(sigma0_sq=300.0, covariance_shrinkage=0.0))
-    # at least a quarter of the demonstration's shortfall better (measured: 0.41-0.46 per variant)
-    assert gain > 0.25, gain
+    gains = _gains('via_point', dict(sigma0_sq=300.0), dict(sigma0_sq=300.0, covariance_shrinkage=0.0))
+    # on average at least a quarter of the demonstration's reward better (measured: 0.401; 0.400-0.413)
+    assert np.mean(gains) > 0.25, np.round(gains, 3)
 
 
 def test_symmetric_learning_beats_no_reduction_on_few_rollouts():
-    gain = _mean_gain('symmetric_via_points', dict(reduction='symmetry', sigma0_sq=30.0), dict(sigma0_sq=30.0))
-    # by at least 5 % of the demonstration's reward (measured: 6.7-16 % per variant)
-    assert gain > 0.05, gain
+    gains = _gains('symmetric_via_points', dict(reduction='symmetry', sigma0_sq=30.0), dict(sigma0_sq=30.0))
+    # on average by at least 5 % of the demonstration's reward (measured: 10.7 %; 10.7-12.4 %)
+    assert np.mean(gains) > 0.05, np.round(gains, 3)
 
 
 def test_records_count_each_updates_own_rollouts_when_the_previous_are_reused():
