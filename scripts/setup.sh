@@ -22,9 +22,12 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "setup: installing the pinned requirements (a few minutes on a fresh machine)"
   # The machine's pip configuration may add local indexes; their "ignored" notes are noise.
   # requirements.txt is the whole closure (a test compares it with pip freeze), so --no-deps
-  # installs exactly it: colcon-core lists a test-rerun plugin the suite must not have.
+  # installs exactly it: colcon-core lists test-rerun and test-repeat plugins the suite must not have
+  # (a venv of an earlier setup may still hold the repeat plugin: it goes too).
   "$venv/bin/python" -m pip install --disable-pip-version-check --no-deps -q -r "$root/requirements.txt" 2>&1 \
     | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
+  "$venv/bin/python" -m pip uninstall --disable-pip-version-check -y -q pytest-repeat pytest-rerunfailures flaky 2>&1 \
+    | { grep -v -e 'is ignored: it is neither a file nor a directory' -e 'Skipping' || true; }
   "$venv/bin/python" "$root/scripts/mend_wheels.py" "$venv"
   echo "$want" > "$stamp"
 else

@@ -109,8 +109,8 @@ def test_venv_holds_only_pinned_versions():
             name, version = line.split('==')
             pins[re.sub(r'[-_.]+', '-', name).lower()] = version
     assert any(name.startswith('ros-jazzy-rclpy') for name in pins) and pins['ros-jazzy-rclpy'] == '7.1.6'
-    # A test that needs reruns tests the machine: no rerun plugin in the suite's environment.
-    assert not {'pytest-rerunfailures', 'flaky'} & set(pins)
+    # A test that needs reruns tests the machine: no rerun or repeat plugin in the suite's environment.
+    assert not {'pytest-rerunfailures', 'flaky', 'pytest-repeat'} & set(pins)
     embedded = _ros_wheel_metadata_dirs()
     site_packages = sysconfig.get_paths()['purelib']
     for dist in importlib.metadata.distributions(path=[site_packages]):
